@@ -1,0 +1,97 @@
+"""OceanCurrent: the NED current as an FMI 2.0 co-simulation slave (pythonfmu).
+
+Output ``v_current[1..3]`` at time t is the current after the step that ended at t. The mean speed, the
+direction and the vertical angle are tunable: a change between steps takes effect from the next step on.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+from auvsim_fmi import C, I, Slave, V
+from auvsim_vehicle.errors import ConfigError
+
+from .current import MODES, CurrentModel, CurrentParameters
+
+_TUNABLE = ("speed", "direction", "vertical_angle")
+
+
+class OceanCurrent(Slave):
+    author = "auv-cosim"
+    description = (
+        "Ocean current in NED: constant (speed, horizontal direction, vertical angle) or a first-order "
+        "Gauss-Markov speed with bounds and a seed (Fossen 2011, sec. 8.3), optionally a wandering direction."
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=600.0, step_size=0.1)
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(**kwargs)
+        d = CurrentParameters()
+        for f in dataclasses.fields(CurrentParameters):
+            setattr(self, f.name, getattr(d, f.name))
+        self.v_current = [0.0] * 3
+        self.model: CurrentModel | None = None
+        p = C.parameter
+        self.add("String", "mode", causality=p, description=f"current model: one of {', '.join(MODES)}")
+        self.add("Real", "speed", causality=p, variability=V.tunable, unit="m/s", description=(
+            "mean current speed V (>= 0)"))
+        self.add("Real", "direction", causality=p, variability=V.tunable, unit="rad", description=(
+            "horizontal direction beta the current flows towards, from north towards east (pi/2: towards east)"))
+        self.add("Real", "vertical_angle", causality=p, variability=V.tunable, unit="rad", description=(
+            "vertical angle alpha of the current, positive downwards (Fossen eq. 8.16)"))
+        self.add("Real", "mu", causality=p, unit="1/s", description=(
+            "Gauss-Markov rate of the speed (> 0); correlation time 1/mu"))
+        self.add("Real", "sigma", causality=p, unit="m/s", description=(
+            "stationary standard deviation of the Gauss-Markov speed (>= 0)"))
+        self.add("Real", "speed_min", causality=p, unit="m/s", description="lower bound of the speed (>= 0)")
+        self.add("Real", "speed_max", causality=p, unit="m/s", description="upper bound of the speed")
+        self.add("Real", "direction_mu", causality=p, unit="1/s", description=(
+            "Gauss-Markov rate of the direction wander (> 0)"))
+        self.add("Real", "direction_sigma", causality=p, unit="rad", description=(
+            "stationary standard deviation of the direction wander (0: fixed direction)"))
+        self.add("Integer", "seed", causality=p, description="seed of the random generator (>= 0)")
+        all_params = [f.name for f in dataclasses.fields(CurrentParameters)]
+        self.add_vector("v_current", self.v_current, causality=C.output, units="m/s", initial=I.calculated,
+                        descriptions=["current velocity towards north, NED", "current velocity towards east, NED",
+                                      "current velocity downwards, NED"],
+                        initial_depends_on=lambda i: ["mode", "speed", "direction", "vertical_angle", "speed_min",
+                                                      "speed_max"])
+        self.add("Real", "current_speed", causality=C.output, unit="m/s", initial=I.calculated,
+                 getter=lambda: self.model.speed if self.model else 0.0,
+                 description="current speed now, after the bounds", initial_depends_on=all_params[:8])
+        self.add("Real", "current_direction", causality=C.output, unit="rad", initial=I.calculated,
+                 getter=lambda: self.model.direction if self.model else 0.0,
+                 description="horizontal direction of the current now, from north towards east",
+                 initial_depends_on=["direction"])
+
+    def _parameters(self) -> CurrentParameters:
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(CurrentParameters)}
+        try:
+            return CurrentParameters(**values)
+        except ConfigError as exc:
+            raise ConfigError([f"parameter {p}" for p in exc.problems], source=self.instance_name) from None
+
+    def initialize(self) -> None:
+        self.model = CurrentModel(self._parameters())
+        self.v_current[:] = self.model.velocity()
+
+    def step(self, current_time: float, step_size: float) -> None:
+        model = self.model
+        if any(getattr(self, n) != getattr(model.params, n) for n in _TUNABLE):
+            model.params = dataclasses.replace(model.params, **{n: getattr(self, n) for n in _TUNABLE})
+        model.advance(step_size)
+        v = model.velocity()
+        if not all(math.isfinite(c) for c in v):
+            raise ArithmeticError(f"current velocity is not finite: {v}")
+        self.v_current[:] = v
+
+    def internal_state(self) -> dict[str, Any]:
+        return {"model": self.model.get_state() if self.model else None}
+
+    def restore_internal_state(self, state: dict[str, Any]) -> None:
+        if state["model"] is not None:
+            self.model.set_state(state["model"])
+            self.v_current[:] = self.model.velocity()

@@ -1,0 +1,304 @@
+"""A thin layer over pythonfmu's ``Fmi2Slave`` shared by the plant, current and controller FMUs.
+
+What it adds, and why:
+
+* **Units and frames.** Every Real carries a unit (and a display unit for angles); ``to_xml`` writes the
+  matching ``UnitDefinitions`` (pythonfmu 0.7.0 has neither).
+* **A true ModelStructure.** Outputs list their direct dependencies (none, for our FMUs: every output is
+  computed in ``do_step`` or at initialization) and ``InitialUnknowns`` lists each ``calculated`` output with
+  the parameters and inputs it depends on (pythonfmu writes no InitialUnknowns, which ``fmpy validate``
+  rejects).
+* **Vectors.** ``eta[1]..eta[6]`` are views into one Python list; getters and setters bind their index.
+* **Batch access.** ``get_real``/``set_real`` look up one bound callable per value reference.
+* **Failure as status, never a silent NaN.** ``do_step`` calls :meth:`Slave.step`; a ``ValueError`` or
+  ``ArithmeticError`` (a non-finite input, a diverged state, a bad step size) is logged as an error naming
+  the instance, the time and the cause, the state stays at the last good step, and the step returns
+  ``False``, which pythonfmu reports as ``fmi2Discard``. Other exceptions are bugs and surface as
+  ``fmi2Fatal``. Parameter errors found at initialization are logged with the parameter's name and raised
+  (pythonfmu turns that into ``fmi2Fatal``: it offers no way to return ``fmi2Error``).
+* **Whole state.** ``_get_fmu_state`` saves every parameter and input plus :meth:`Slave.internal_state`
+  (integrator state, filter memories, random generator), as fresh JSON-safe copies.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from .units import DISPLAY_UNITS, unit_definitions
+
+C = Fmi2Causality
+V = Fmi2Variability
+I = Fmi2Initial  # noqa: E741
+
+
+class UnitReal(Real):
+    """A pythonfmu ``Real`` with ``unit`` and ``displayUnit`` attributes."""
+
+    def __init__(self, name: str, unit: str, display_unit: str | None = None, **kwargs: Any):
+        super().__init__(name, **kwargs)
+        self.unit = unit
+        self.display_unit = display_unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        real = node.find("Real")
+        real.set("unit", self.unit)
+        if self.display_unit:
+            real.set("displayUnit", self.display_unit)
+        return node
+
+
+_KINDS = {"Real": UnitReal, "Integer": Integer, "Boolean": Boolean, "String": String}
+
+
+class Slave(Fmi2Slave):
+    """Base class of our FMU slaves. Subclasses declare variables in ``__init__`` and implement
+    :meth:`initialize` (validate parameters, build the core) and :meth:`step` (advance the core)."""
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(**kwargs)
+        self._getters: dict[int, Callable[[], Any]] = {}
+        self._setters: dict[int, Callable[[Any], None]] = {}
+        self._kind: dict[int, type] = {}
+        self._initial_deps: dict[str, list[str] | None] = {}
+        self._output_deps: dict[str, list[str] | None] = {}
+        self.initialized = False
+
+    # ----------------------------------------------------------------------------------------------------------
+    # Declaring the interface
+
+    def add(
+        self,
+        kind: str,
+        name: str,
+        *,
+        causality: Fmi2Causality,
+        description: str,
+        unit: str | None = None,
+        variability: Fmi2Variability | None = None,
+        initial: Fmi2Initial | None = None,
+        getter: Callable[[], Any] | None = None,
+        setter: Callable[[Any], None] | None = None,
+        initial_depends_on: list[str] | None = None,
+        depends_on: list[str] | None = None,
+    ) -> None:
+        """Register one variable.
+
+        For a ``calculated`` output, ``initial_depends_on`` names the inputs and parameters its value after
+        initialization depends on (``None``: all of them). ``depends_on`` names the inputs an output depends
+        on directly (default ``[]``: none).
+        """
+        cls = _KINDS[kind]
+        extra: dict[str, Any] = {}
+        if kind == "Real":
+            if unit is None:
+                raise ValueError(f"Real variable {name!r} needs a unit")
+            extra["unit"] = unit
+            extra["display_unit"] = next(iter(DISPLAY_UNITS.get(unit, {})), None)
+        elif variability is None:
+            variability = V.fixed if causality == C.parameter else V.discrete
+        if causality == C.parameter and variability is None:
+            variability = V.fixed
+        if getter is None:
+            getter = lambda: getattr(self, name)  # noqa: E731
+            if setter is None and causality in (C.parameter, C.input):
+                setter = lambda v: setattr(self, name, v)  # noqa: E731
+        var = cls(
+            name,
+            causality=causality,
+            description=description,
+            variability=variability,
+            initial=initial,
+            getter=getter,
+            setter=setter,
+            **extra,
+        )
+        self.register_variable(var, nested=False)
+        vr = var.value_reference
+        self._getters[vr] = getter
+        self._kind[vr] = cls
+        if setter is not None:
+            self._setters[vr] = setter
+        if causality == C.output:
+            self._output_deps[name] = [] if depends_on is None else list(depends_on)
+            if initial in (None, I.calculated, I.approx):
+                self._initial_deps[name] = initial_depends_on
+
+    def add_vector(
+        self,
+        name: str,
+        values: list[float],
+        *,
+        causality: Fmi2Causality,
+        units: str | Sequence[str],
+        descriptions: Sequence[str],
+        variability: Fmi2Variability | None = None,
+        initial: Fmi2Initial | None = None,
+        initial_depends_on: Callable[[int], list[str]] | None = None,
+    ) -> None:
+        """Register ``name[1]..name[n]`` as views into the list ``values`` (which must stay the same object).
+
+        ``initial_depends_on(i)`` gives the dependencies of element ``i`` (0-based) of a calculated output.
+        """
+        n = len(values)
+        if len(descriptions) != n:
+            raise ValueError(f"{name}: {n} values but {len(descriptions)} descriptions")
+        unit_list = [units] * n if isinstance(units, str) else list(units)
+        settable = causality in (C.parameter, C.input)
+        for i in range(n):
+            self.add(
+                "Real",
+                f"{name}[{i + 1}]",
+                causality=causality,
+                description=descriptions[i],
+                unit=unit_list[i],
+                variability=variability,
+                initial=initial,
+                getter=lambda i=i: values[i],
+                setter=(lambda v, i=i: values.__setitem__(i, float(v))) if settable else None,
+                initial_depends_on=initial_depends_on(i) if initial_depends_on else None,
+            )
+
+    # ----------------------------------------------------------------------------------------------------------
+    # Model description
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        root = super().to_xml(model_options or {})
+        units = {v.unit for v in self.vars.values() if isinstance(v, UnitReal)}
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, unit_definitions(units))
+        index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        if self._output_deps:
+            outputs = SubElement(structure, "Outputs")
+            for name, deps in self._output_deps.items():
+                attrib = {"index": str(index[name])}
+                if deps is not None:
+                    attrib["dependencies"] = " ".join(str(index[d]) for d in deps)
+                SubElement(outputs, "Unknown", attrib)
+        if self._initial_deps:
+            initial = SubElement(structure, "InitialUnknowns")
+            for name in sorted(self._initial_deps, key=index.__getitem__):
+                deps = self._initial_deps[name]
+                attrib = {"index": str(index[name])}
+                if deps is not None:
+                    attrib["dependencies"] = " ".join(str(i) for i in sorted({index[d] for d in deps}))
+                SubElement(initial, "Unknown", attrib)
+        return root
+
+    # ----------------------------------------------------------------------------------------------------------
+    # Batch access (one bound callable per value reference)
+
+    def _get(self, vrs: Sequence[int], cls: type, conv: Callable[[Any], Any]) -> list[Any]:
+        try:
+            return [conv(self._getters[vr]()) for vr in vrs if self._kind[vr] is cls or _bad_type(vr, cls)]
+        except KeyError as exc:
+            raise KeyError(f"{self.instance_name}: no variable with value reference {exc.args[0]}") from None
+
+    def _set(self, vrs: Sequence[int], values: Sequence[Any], cls: type) -> None:
+        for vr, value in zip(vrs, values):
+            setter = self._setters.get(vr)
+            if setter is None or self._kind[vr] is not cls:
+                var = self.vars.get(vr)
+                what = f"{var.name!r} ({var.causality.name}, {type(var).__name__})" if var else "unknown"
+                raise TypeError(
+                    f"{self.instance_name}: cannot set value reference {vr} as {cls.__name__}: variable {what}"
+                )
+            setter(value)
+
+    def get_real(self, vrs):
+        return self._get(vrs, UnitReal, float)
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, UnitReal)
+
+    def get_integer(self, vrs):
+        return self._get(vrs, Integer, int)
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, Integer)
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, Boolean, bool)
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, Boolean)
+
+    def get_string(self, vrs):
+        return self._get(vrs, String, str)
+
+    def set_string(self, vrs, values):
+        self._set(vrs, values, String)
+
+    # ----------------------------------------------------------------------------------------------------------
+    # Life cycle
+
+    def initialize(self) -> None:
+        """Validate parameters and build the core; raise ``ValueError`` naming the parameter otherwise."""
+
+    def step(self, current_time: float, step_size: float) -> None:
+        """Advance by ``step_size``; raise ``ValueError``/``ArithmeticError`` to fail the step."""
+        raise NotImplementedError
+
+    def internal_state(self) -> dict[str, Any]:
+        """JSON-safe copy of everything, besides parameters and inputs, a restore needs."""
+        return {}
+
+    def restore_internal_state(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`internal_state`; parameters and inputs are already restored."""
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.initialize()
+        except (ValueError, ArithmeticError) as exc:
+            self.log(f"{self.instance_name}: invalid parameters: {exc}", Fmi2Status.error)
+            raise
+        self.initialized = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            if not (step_size > 0.0 and math.isfinite(step_size)):
+                raise ValueError(f"communication step size must be a finite number > 0 s, got {step_size!r}")
+            if not self.initialized:
+                raise ValueError("do_step called before initialization was completed")
+            self.step(current_time, step_size)
+        except (ValueError, ArithmeticError) as exc:
+            self.log(
+                f"{self.instance_name}: step from t = {current_time!r} s (h = {step_size!r} s) failed: {exc}; "
+                "the state is kept at the last completed step",
+                Fmi2Status.error,
+            )
+            return False
+        return True
+
+    # ----------------------------------------------------------------------------------------------------------
+    # FMU state
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        values = {
+            var.name: self._getters[vr]()
+            for vr, var in self.vars.items()
+            if var.causality in (C.parameter, C.input)
+        }
+        return {"variables": values, "initialized": self.initialized, "internal": self.internal_state()}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        by_name = {var.name: vr for vr, var in self.vars.items()}
+        for name, value in state["variables"].items():
+            self._setters[by_name[name]](value)
+        self.initialized = bool(state["initialized"])
+        if self.initialized:
+            self.initialize()
+        self.restore_internal_state(state["internal"])
+
+
+def _bad_type(vr: int, cls: type) -> bool:
+    raise TypeError(f"value reference {vr} is not of type {cls.__name__}")

@@ -1,0 +1,308 @@
+"""Equations of motion of the vehicle in water, and their fixed-step RK4 integration.
+
+    eta_dot = J(eta) nu
+    M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau
+    nu_r = nu - nu_c,   nu_c = [R^T v_current; 0]
+
+The state is ``x = [eta, nu]`` (12 values). The current ``v_current`` is given in NED and held constant over a
+step. We keep ``nu`` (not ``nu_r``) as the state and write ``nu_r_dot = nu_dot - nu_c_dot`` with
+``nu_c_dot = [-omega x R^T v_current; 0]``: the body-frame current changes as the vehicle turns even when the
+current is constant in NED, and that term is carried exactly through the added mass,
+
+    (M_RB + M_A) nu_dot = tau - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta) + M_A nu_c_dot.
+
+This form holds for any rigid-body Coriolis parameterisation (Fossen's Property 8.1 shortcut, which moves
+everything to ``nu_r``, needs a ``C_RB`` independent of the linear velocity; the skew construction used here
+is not).
+
+Two implementations of the same equations live here:
+
+* :func:`state_derivative_reference` builds the Fossen matrices with numpy. It is the readable definition,
+  used by tests and analysis.
+* :class:`VehicleModel` evaluates the same terms in closed form on Python floats with every constant
+  precomputed. A 6-DOF step on 6-vectors costs far less this way than through numpy's per-call overhead (see
+  ``benchmarks/``); the tests check it against the reference to round-off.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import StateError
+from .hydrodynamics import D, nu_current, nu_current_dot
+from .kinematics import COS_THETA_MIN, J, check_theta
+from .parameters import VehicleParameters
+from .restoring import g_vector
+from .rigid_body import C_from_M
+
+#: A body velocity component beyond this magnitude (m/s or rad/s) means the integration has diverged.
+DIVERGENCE_LIMIT = 1.0e3
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Reference form (numpy matrices)
+
+
+def nu_dot_reference(
+    p: VehicleParameters, eta: ArrayLike, nu: ArrayLike, tau: ArrayLike, v_current: ArrayLike
+) -> NDArray[np.float64]:
+    """Body acceleration from the Fossen matrices (no force limit applied)."""
+    eta = np.asarray(eta, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    M_RB, M_A = p.M_RB_matrix, p.M_A_matrix
+    nu_r = nu - nu_current(eta, v_current)
+    f = (
+        np.asarray(tau, dtype=float)
+        - C_from_M(M_RB, nu) @ nu
+        - C_from_M(M_A, nu_r) @ nu_r
+        - D(nu_r, p.linear_damping, p.quadratic_damping) @ nu_r
+        - g_vector(eta, p.W, p.B, p.r_G, p.r_B)
+        + M_A @ nu_current_dot(eta, nu, v_current)
+    )
+    return np.linalg.solve(M_RB + M_A, f)
+
+
+def state_derivative_reference(
+    p: VehicleParameters, x: ArrayLike, tau: ArrayLike, v_current: ArrayLike
+) -> NDArray[np.float64]:
+    """``x_dot`` for ``x = [eta, nu]`` from the reference matrices (for ``solve_ivp`` and tests)."""
+    x = np.asarray(x, dtype=float)
+    eta, nu = x[:6], x[6:]
+    return np.concatenate([J(eta) @ nu, nu_dot_reference(p, eta, nu, tau, v_current)])
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Closed form on floats
+
+
+def _sparse_rows(A: NDArray[np.float64]) -> tuple[tuple[tuple[int, float], ...], ...]:
+    """Rows of a matrix as ((column, value), ...) over its non-zero entries."""
+    return tuple(tuple((j, float(v)) for j, v in enumerate(row) if v != 0.0) for row in A)
+
+
+def _matvec(rows: tuple[tuple[tuple[int, float], ...], ...], x: Sequence[float]) -> list[float]:
+    return [sum(v * x[j] for j, v in row) if len(row) != 1 else row[0][1] * x[row[0][0]] for row in rows]
+
+
+class VehicleModel:
+    """The equations of motion of one parameter set, with every constant precomputed.
+
+    Methods take and return plain lists of floats; :meth:`derivative` is the hot path of the integrator.
+    """
+
+    def __init__(self, params: VehicleParameters):
+        self.params = params
+        self.M_RB = params.M_RB_matrix
+        self.M_A = params.M_A_matrix
+        self.M = self.M_RB + self.M_A
+        self.M_inv = np.linalg.inv(self.M)
+        self._MRB = _sparse_rows(self.M_RB)
+        self._MA = _sparse_rows(self.M_A)
+        self._MA_lin = _sparse_rows(self.M_A[:, :3])
+        self._Minv = _sparse_rows(self.M_inv)
+        self._dl = tuple(params.linear_damping)
+        self._dq = tuple(params.quadratic_damping)
+        self._tau_max = tuple(params.tau_max)
+        W, B = params.W, params.B
+        (xg, yg, zg), (xb, yb, zb) = params.r_G, params.r_B
+        self._WmB = W - B
+        self._gx = xg * W - xb * B
+        self._gy = yg * W - yb * B
+        self._gz = zg * W - zb * B
+
+    # Terms, each in closed form; public so the controller's nominal model can reuse them.
+
+    def mass_times(self, w: Sequence[float]) -> list[float]:
+        """``M w`` with ``M = M_RB + M_A``."""
+        a, b = _matvec(self._MRB, w), _matvec(self._MA, w)
+        return [a[i] + b[i] for i in range(6)]
+
+    def coriolis_times(self, nu: Sequence[float], w: Sequence[float], nu_r: Sequence[float] | None = None) -> list[float]:
+        """``C_RB(nu) w + C_A(nu_r) w`` (``nu_r`` defaults to ``nu``), from the skew construction.
+
+        For ``C(nu)`` built from ``M`` with ``a = (M nu)[:3]``, ``b = (M nu)[3:]``:
+        ``C(nu) w = [w2 x a ; w1 x a + w2 x b]``.
+        """
+        m = _matvec(self._MRB, nu)
+        n = _matvec(self._MA, nu if nu_r is None else nu_r)
+        return _coriolis_closed(
+            m[0] + n[0], m[1] + n[1], m[2] + n[2], m[3] + n[3], m[4] + n[4], m[5] + n[5], w
+        )
+
+    def damping_times(self, nu_r: Sequence[float], w: Sequence[float]) -> list[float]:
+        """``D(nu_r) w``."""
+        dl, dq = self._dl, self._dq
+        return [(dl[i] + dq[i] * abs(nu_r[i])) * w[i] for i in range(6)]
+
+    def restoring(self, phi: float, theta: float) -> list[float]:
+        """``g(eta)``, which depends on roll and pitch only."""
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        sth, cth = math.sin(theta), math.cos(theta)
+        WmB, gx, gy, gz = self._WmB, self._gx, self._gy, self._gz
+        return [
+            WmB * sth,
+            -WmB * cth * sphi,
+            -WmB * cth * cphi,
+            -gy * cth * cphi + gz * cth * sphi,
+            gz * sth + gx * cth * cphi,
+            -gx * cth * sphi - gy * sth,
+        ]
+
+    def saturate(self, tau: Sequence[float], limit: bool = False, scale: float = 1.0) -> list[float]:
+        """The force the thrusters deliver: ``tau`` clipped to ``+-scale * tau_max`` when ``limit`` is on."""
+        if not limit:
+            return [float(t) for t in tau]
+        return [min(max(float(t), -scale * m), scale * m) for t, m in zip(tau, self._tau_max)]
+
+    def relative_velocity(self, x: Sequence[float], v_current: Sequence[float]) -> list[float]:
+        """``nu_r = nu - [R^T v_current; 0]`` for the state ``x = [eta, nu]``."""
+        cb = _body_current(x[3], x[4], x[5], v_current)
+        return [x[6] - cb[0], x[7] - cb[1], x[8] - cb[2], x[9], x[10], x[11]]
+
+    def derivative(self, x: Sequence[float], tau: Sequence[float], v_current: Sequence[float]) -> list[float]:
+        """``x_dot`` for ``x = [eta, nu]``, with ``tau`` already saturated (see :meth:`saturate`)."""
+        phi, theta, psi = x[3], x[4], x[5]
+        u, v, w, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth, sth = math.cos(theta), math.sin(theta)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        if not abs(cth) >= COS_THETA_MIN:
+            check_theta(theta)  # raises SingularityError with the full message
+        # R_zyx entries
+        r11, r12, r13 = cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth
+        r21, r22, r23 = spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi
+        r31, r32, r33 = -sth, cth * sphi, cth * cphi
+        # current in the body frame and its rate as the body turns
+        vn, ve, vd = v_current[0], v_current[1], v_current[2]
+        cu = r11 * vn + r21 * ve + r31 * vd
+        cv = r12 * vn + r22 * ve + r32 * vd
+        cw = r13 * vn + r23 * ve + r33 * vd
+        nu = (u, v, w, p, q, r)
+        nu_r = (u - cu, v - cv, w - cw, p, q, r)
+        ncd = (-(q * cw - r * cv), -(r * cu - p * cw), -(p * cv - q * cu))  # -omega x v_cb
+        # Coriolis terms from the skew construction: C(nu) nu = [nu2 x a ; nu1 x a + nu2 x b]
+        a = _matvec(self._MRB, nu)
+        b = _matvec(self._MA, nu_r)
+        c_rb = _coriolis_closed(a[0], a[1], a[2], a[3], a[4], a[5], nu)
+        c_a = _coriolis_closed(b[0], b[1], b[2], b[3], b[4], b[5], nu_r)
+        ma_ncd = _matvec(self._MA_lin, ncd)
+        dl, dq = self._dl, self._dq
+        WmB, gx, gy, gz = self._WmB, self._gx, self._gy, self._gz
+        g = (
+            WmB * sth,
+            -WmB * cth * sphi,
+            -WmB * cth * cphi,
+            -gy * cth * cphi + gz * cth * sphi,
+            gz * sth + gx * cth * cphi,
+            -gx * cth * sphi - gy * sth,
+        )
+        f = [
+            tau[i] - c_rb[i] - c_a[i] - (dl[i] + dq[i] * abs(nu_r[i])) * nu_r[i] - g[i] + ma_ncd[i]
+            for i in range(6)
+        ]
+        nu_dot = _matvec(self._Minv, f)
+        tth = sth / cth
+        return [
+            r11 * u + r12 * v + r13 * w,
+            r21 * u + r22 * v + r23 * w,
+            r31 * u + r32 * v + r33 * w,
+            p + (sphi * q + cphi * r) * tth,
+            cphi * q - sphi * r,
+            (sphi * q + cphi * r) / cth,
+            *nu_dot,
+        ]
+
+    def kinetic_energy(self, nu: Sequence[float]) -> float:
+        """``0.5 nu^T M nu`` (J) with the full inertia including added mass (no current)."""
+        Mn = self.mass_times(nu)
+        return 0.5 * sum(nu[i] * Mn[i] for i in range(6))
+
+    def rk4_step(
+        self,
+        x: Sequence[float],
+        tau: Sequence[float],
+        v_current: Sequence[float],
+        h: float,
+        n_substeps: int = 1,
+    ) -> list[float]:
+        """Advance ``x`` by ``h`` seconds with classic RK4 in ``n_substeps`` equal sub-steps.
+
+        ``tau`` (after :meth:`saturate`) and ``v_current`` are held constant over the step. Raises
+        :class:`StateError` if the result is not finite or has diverged, and ``SingularityError`` if the pitch
+        reaches +-90 deg; ``x`` itself is never modified.
+        """
+        if not h > 0.0 or not math.isfinite(h):
+            raise ValueError(f"step size must be a finite number > 0, got {h!r}")
+        if not (isinstance(n_substeps, int) and n_substeps >= 1):
+            raise ValueError(f"n_substeps must be an integer >= 1, got {n_substeps!r}")
+        dt = h / n_substeps
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        f = self.derivative
+        y = list(x)
+        rng = range(12)
+        for _ in range(n_substeps):
+            k1 = f(y, tau, v_current)
+            k2 = f([y[i] + half * k1[i] for i in rng], tau, v_current)
+            k3 = f([y[i] + half * k2[i] for i in rng], tau, v_current)
+            k4 = f([y[i] + dt * k3[i] for i in rng], tau, v_current)
+            y = [y[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in rng]
+        check_state(y)
+        return y
+
+
+def _coriolis_closed(
+    a0: float, a1: float, a2: float, b0: float, b1: float, b2: float, w: Sequence[float]
+) -> list[float]:
+    """``C w`` for ``C = [[0, -S(a)], [-S(a), -S(b)]]``: ``[w2 x a ; w1 x a + w2 x b]``."""
+    w0, w1, w2, w3, w4, w5 = w[0], w[1], w[2], w[3], w[4], w[5]
+    return [
+        w4 * a2 - w5 * a1,
+        w5 * a0 - w3 * a2,
+        w3 * a1 - w4 * a0,
+        (w1 * a2 - w2 * a1) + (w4 * b2 - w5 * b1),
+        (w2 * a0 - w0 * a2) + (w5 * b0 - w3 * b2),
+        (w0 * a1 - w1 * a0) + (w3 * b1 - w4 * b0),
+    ]
+
+
+def _body_current(phi: float, theta: float, psi: float, v_current: Sequence[float]) -> tuple[float, float, float]:
+    """``R_zyx^T v_current``."""
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    vn, ve, vd = v_current[0], v_current[1], v_current[2]
+    return (
+        cpsi * cth * vn + spsi * cth * ve - sth * vd,
+        (-spsi * cphi + cpsi * sth * sphi) * vn + (cpsi * cphi + sphi * sth * spsi) * ve + cth * sphi * vd,
+        (spsi * sphi + cpsi * cphi * sth) * vn + (-cpsi * sphi + sth * spsi * cphi) * ve + cth * cphi * vd,
+    )
+
+
+def check_state(x: Sequence[float]) -> None:
+    """Raise :class:`StateError` if a state is not finite or its velocity beyond :data:`DIVERGENCE_LIMIT`."""
+    bad = [i for i, v in enumerate(x) if not math.isfinite(v)]
+    if bad:
+        names = [_STATE_NAMES[i] for i in bad]
+        raise StateError(f"state is not finite: {names} = {[x[i] for i in bad]}")
+    fast = [i for i in range(6, 12) if abs(x[i]) > DIVERGENCE_LIMIT]
+    if fast:
+        names = [_STATE_NAMES[i] for i in fast]
+        raise StateError(
+            f"state diverged: {names} = {[x[i] for i in fast]} exceed {DIVERGENCE_LIMIT:g} (m/s or rad/s)"
+        )
+
+
+def check_finite(name: str, values: Sequence[float]) -> None:
+    """Raise :class:`StateError` naming the 1-based entries of ``values`` that are not finite."""
+    bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
+    if bad:
+        raise StateError(
+            f"{name} must be finite; got " + ", ".join(f"{name}[{i + 1}] = {values[i]!r}" for i in bad)
+        )
+
+
+_STATE_NAMES = [f"eta[{i}]" for i in range(1, 7)] + [f"nu[{i}]" for i in range(1, 7)]

@@ -1,0 +1,156 @@
+"""AUVPlant: the 6-DOF vehicle as an FMI 2.0 co-simulation slave (pythonfmu).
+
+The slave only reads its inputs, calls :meth:`VehicleModel.rk4_step` for ``n_substeps`` sub-steps per
+communication step, and writes its outputs. Inputs are held over the step.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+from auvsim_fmi import C, I, Slave, V
+
+from .dynamics import VehicleModel, check_finite
+from .errors import ConfigError
+from .parameters import resolve
+
+_FORCE_UNITS = ["N", "N", "N", "N.m", "N.m", "N.m"]
+_NU_UNITS = ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"]
+_ETA_UNITS = ["m", "m", "m", "rad", "rad", "rad"]
+_ETA_TEXT = [
+    "north position x of the body origin, NED",
+    "east position y of the body origin, NED",
+    "down position z of the body origin (depth), NED",
+    "roll angle phi, zyx Euler angle body relative to NED",
+    "pitch angle theta, zyx Euler angle body relative to NED",
+    "yaw angle psi (heading), zyx Euler angle body relative to NED",
+]
+_NU_TEXT = [
+    "surge velocity u, body frame",
+    "sway velocity v, body frame",
+    "heave velocity w, body frame",
+    "roll rate p, body frame",
+    "pitch rate q, body frame",
+    "yaw rate r, body frame",
+]
+_TAU_TEXT = [
+    "surge force X at the body origin, body frame",
+    "sway force Y at the body origin, body frame",
+    "heave force Z at the body origin, body frame",
+    "roll moment K about the body origin, body frame",
+    "pitch moment M about the body origin, body frame",
+    "yaw moment N about the body origin, body frame",
+]
+
+
+class AUVPlant(Slave):
+    author = "auv-cosim"
+    description = (
+        "6-DOF underwater vehicle (Fossen form: rigid body, added mass, Coriolis, linear plus quadratic "
+        "damping, restoring forces; irrotational NED current through the relative velocity). Fixed-step "
+        "RK4 with inputs held over the communication step."
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=60.0, step_size=0.01)
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(**kwargs)
+        # parameters
+        self.vehicle = "odin_like"
+        self.n_substeps = 1
+        self.limit_tau = False
+        self.tau_limit_scale = 1.0
+        self.eta0 = [0.0] * 6
+        self.nu0 = [0.0] * 6
+        # inputs
+        self.tau = [0.0] * 6
+        self.v_current = [0.0] * 3
+        # outputs (views of the state, refreshed after each step)
+        self.x = [0.0] * 12
+        self.eta = [0.0] * 6
+        self.nu = [0.0] * 6
+        self.nu_r = [0.0] * 6
+        self.tau_applied = [0.0] * 6
+        self.model: VehicleModel | None = None
+
+        self.add("String", "vehicle", causality=C.parameter, description=(
+            "vehicle parameter set: a shipped name (odin_like) or the path of a .toml/.json parameter file"))
+        self.add("Integer", "n_substeps", causality=C.parameter, description=(
+            "RK4 sub-steps per communication step (integer >= 1)"))
+        self.add("Boolean", "limit_tau", causality=C.parameter, variability=V.tunable, description=(
+            "clip tau to +-tau_limit_scale * tau_max of the vehicle set (thruster limits)"))
+        self.add("Real", "tau_limit_scale", causality=C.parameter, variability=V.tunable, unit="1", description=(
+            "fraction of the vehicle's tau_max available when limit_tau is on (0 < scale; 1: all thrusters)"))
+        self.add_vector("eta0", self.eta0, causality=C.parameter, variability=V.fixed, units=_ETA_UNITS,
+                        descriptions=[f"initial {t}" for t in _ETA_TEXT])
+        self.add_vector("nu0", self.nu0, causality=C.parameter, variability=V.fixed, units=_NU_UNITS,
+                        descriptions=[f"initial {t}" for t in _NU_TEXT])
+        self.add_vector("tau", self.tau, causality=C.input, units=_FORCE_UNITS,
+                        descriptions=[f"commanded generalized force: {t}" for t in _TAU_TEXT])
+        self.add_vector("v_current", self.v_current, causality=C.input, units="m/s", descriptions=[
+            "current velocity towards north, NED", "current velocity towards east, NED",
+            "current velocity downwards, NED"])
+        self.add_vector("eta", self.eta, causality=C.output, units=_ETA_UNITS, descriptions=_ETA_TEXT,
+                        initial=I.calculated, initial_depends_on=lambda i: [f"eta0[{i + 1}]"])
+        self.add_vector("nu", self.nu, causality=C.output, units=_NU_UNITS, descriptions=_NU_TEXT,
+                        initial=I.calculated, initial_depends_on=lambda i: [f"nu0[{i + 1}]"])
+        self.add_vector(
+            "nu_r", self.nu_r, causality=C.output, units=_NU_UNITS, initial=I.calculated,
+            descriptions=[t.replace("velocity", "velocity relative to the water") for t in _NU_TEXT],
+            initial_depends_on=lambda i: (
+                [f"nu0[{i + 1}]", "eta0[4]", "eta0[5]", "eta0[6]", "v_current[1]", "v_current[2]", "v_current[3]"]
+                if i < 3 else [f"nu0[{i + 1}]"]),
+        )
+        self.add_vector(
+            "tau_applied", self.tau_applied, causality=C.output, units=_FORCE_UNITS, initial=I.calculated,
+            descriptions=[f"generalized force applied over the last step (after thruster limits): {t}"
+                          for t in _TAU_TEXT],
+            initial_depends_on=lambda i: ["vehicle", "limit_tau", "tau_limit_scale", f"tau[{i + 1}]"],
+        )
+
+    # ------------------------------------------------------------------------------------------------------------
+
+    def initialize(self) -> None:
+        problems = []
+        try:
+            params = resolve(self.vehicle)
+        except ConfigError as exc:
+            problems.append(f"parameter 'vehicle' = {self.vehicle!r}: {exc}")
+        if isinstance(self.n_substeps, bool) or not isinstance(self.n_substeps, int) or self.n_substeps < 1:
+            problems.append(f"parameter 'n_substeps' must be an integer >= 1, got {self.n_substeps!r}")
+        if not self.tau_limit_scale > 0 or self.tau_limit_scale == float("inf"):
+            problems.append(f"parameter 'tau_limit_scale' must be a finite number > 0, got {self.tau_limit_scale!r}")
+        for name, values in (("eta0", self.eta0), ("nu0", self.nu0), ("tau", self.tau), ("v_current", self.v_current)):
+            try:
+                check_finite(name, values)
+            except ArithmeticError as exc:
+                problems.append(str(exc))
+        if problems:
+            raise ConfigError(problems, source=self.instance_name)
+        self.model = VehicleModel(params)
+        self.x = [*map(float, self.eta0), *map(float, self.nu0)]
+        self._refresh(self.model.saturate(self.tau, self.limit_tau, self.tau_limit_scale))
+
+    def step(self, current_time: float, step_size: float) -> None:
+        tau, v_current = self.tau, self.v_current
+        check_finite("tau", tau)
+        check_finite("v_current", v_current)
+        if not self.tau_limit_scale > 0:
+            raise ValueError(f"parameter 'tau_limit_scale' must be > 0, got {self.tau_limit_scale!r}")
+        applied = self.model.saturate(tau, self.limit_tau, self.tau_limit_scale)
+        self.x = self.model.rk4_step(self.x, applied, v_current, step_size, self.n_substeps)
+        self._refresh(applied)
+
+    def _refresh(self, applied: list[float]) -> None:
+        x = self.x
+        self.eta[:] = x[:6]
+        self.nu[:] = x[6:]
+        self.nu_r[:] = self.model.relative_velocity(x, self.v_current)
+        self.tau_applied[:] = applied
+
+    def internal_state(self) -> dict[str, Any]:
+        return {"x": list(self.x), "tau_applied": list(self.tau_applied)}
+
+    def restore_internal_state(self, state: dict[str, Any]) -> None:
+        self.x = [float(v) for v in state["x"]]
+        self._refresh([float(v) for v in state["tau_applied"]])
