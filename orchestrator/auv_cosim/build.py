@@ -66,6 +66,12 @@ import hashlib
 import os
 import sys
 
+# pythonfmu 0.7.0 re-executes this module's code in every fmi2Instantiate and then releases one reference to
+# this module's globals dict that it never owned (a borrowed reference from PyModule_GetDict). Unbalanced, the
+# dict is freed after a few instantiations and the host crashes. Each execution of this line keeps one
+# reference, which balances the extra release.
+globals().setdefault("_GLOBALS_REFS", []).append(globals())
+
 _HERE = os.path.dirname(os.path.abspath(__file__))
 _PACKAGES = {packages!r}
 _SUFFIXES = {suffixes!r}

@@ -1,11 +1,14 @@
 """Ocean current in NED: constant, or a first-order Gauss-Markov speed (Fossen 2011, sec. 8.3).
 
-Direction convention (Fossen 2011, eq. 8.16): the current flows *towards* the horizontal direction ``beta``
-(rad, from north towards east) with vertical angle ``alpha`` (rad, positive down):
+Direction convention: the current flows *towards* the horizontal direction ``beta`` (rad, from north towards
+east) and is inclined by the vertical angle ``alpha`` (rad, positive downwards), in spherical coordinates:
 
-    v_current = V [cos(alpha) cos(beta), sin(beta), sin(alpha) cos(beta)]
+    v_current = V [cos(alpha) cos(beta), cos(alpha) sin(beta), sin(alpha)]
 
-so ``beta = pi/2`` is a current towards +y (east), the paper's case.
+so ``beta = pi/2`` is a current towards +y (east), the paper's case. ``beta`` is then exactly the heading of
+the horizontal component and ``alpha`` exactly its elevation. Fossen (2011, eq. 8.16) composes the two angles
+as rotations instead, ``V [cos(alpha) cos(beta), sin(beta), sin(alpha) cos(beta)]``; the two forms agree when
+``alpha = 0``, which is every case in this project's scenarios.
 
 Gauss-Markov speed: ``V(t) = V_mean + x(t)`` with ``x_dot + mu x = w``, ``w`` white noise scaled so the
 stationary standard deviation of ``x`` is ``sigma``. Each step is the exact discretisation
@@ -34,13 +37,9 @@ MODES: tuple[str, ...] = ("constant", "gauss_markov")
 
 def current_velocity_ned(speed: float, direction: float, vertical_angle: float = 0.0) -> tuple[float, float, float]:
     """NED current velocity (m/s) for a speed (m/s), a horizontal direction ``beta`` and a vertical angle
-    ``alpha`` (rad), in Fossen's convention (eq. 8.16)."""
-    cb = math.cos(direction)
-    return (
-        speed * math.cos(vertical_angle) * cb,
-        speed * math.sin(direction),
-        speed * math.sin(vertical_angle) * cb,
-    )
+    ``alpha`` (rad, positive downwards); see the module docstring for the convention."""
+    horizontal = speed * math.cos(vertical_angle)
+    return (horizontal * math.cos(direction), horizontal * math.sin(direction), speed * math.sin(vertical_angle))
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,7 @@ class OceanCurrent(Slave):
         self.add("Real", "direction", causality=p, variability=V.tunable, unit="rad", description=(
             "horizontal direction beta the current flows towards, from north towards east (pi/2: towards east)"))
         self.add("Real", "vertical_angle", causality=p, variability=V.tunable, unit="rad", description=(
-            "vertical angle alpha of the current, positive downwards (Fossen eq. 8.16)"))
+            "vertical angle alpha of the current (elevation of its velocity), positive downwards"))
         self.add("Real", "mu", causality=p, unit="1/s", description=(
             "Gauss-Markov rate of the speed (> 0); correlation time 1/mu"))
         self.add("Real", "sigma", causality=p, unit="m/s", description=(

@@ -18,6 +18,12 @@ What it adds, and why:
   (pythonfmu turns that into ``fmi2Fatal``: it offers no way to return ``fmi2Error``).
 * **Whole state.** ``_get_fmu_state`` saves every parameter and input plus :meth:`Slave.internal_state`
   (integrator state, filter memories, random generator), as fresh JSON-safe copies.
+* **Exceptions that do not corrupt the host.** When a Python exception reaches pythonfmu 0.7.0's C++ layer,
+  it releases its references to the slave class, the slave instance and its log queue, without clearing
+  them, and releases them again when the instance is freed. Each such exception would leave those objects one
+  reference short, and the host later crashes in the garbage collector. Every method pythonfmu calls is
+  therefore wrapped by :func:`_balanced`, which keeps one extra reference to the three objects before the
+  exception leaves Python.
 """
 from __future__ import annotations
 
@@ -31,6 +37,26 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .units import DISPLAY_UNITS, unit_definitions
+
+#: Objects pythonfmu 0.7.0 will release once more than it owns (see the module docstring); kept here for good.
+_OVER_RELEASED: list[tuple[Any, ...]] = []
+
+
+def _balanced(method: Callable[..., Any]) -> Callable[..., Any]:
+    """Wrap a method that pythonfmu calls, so that an exception leaving it cannot corrupt reference counts."""
+
+    def wrapper(self: Slave, *args: Any) -> Any:
+        try:
+            return method(self, *args)
+        except BaseException:
+            _OVER_RELEASED.append((type(self), self, self.log_queue))
+            raise
+
+    wrapper.__name__ = method.__name__
+    wrapper.__qualname__ = method.__qualname__
+    wrapper.__doc__ = method.__doc__
+    return wrapper
+
 
 C = Fmi2Causality
 V = Fmi2Variability
@@ -214,27 +240,35 @@ class Slave(Fmi2Slave):
                 )
             setter(value)
 
+    @_balanced
     def get_real(self, vrs):
         return self._get(vrs, UnitReal, float)
 
+    @_balanced
     def set_real(self, vrs, values):
         self._set(vrs, values, UnitReal)
 
+    @_balanced
     def get_integer(self, vrs):
         return self._get(vrs, Integer, int)
 
+    @_balanced
     def set_integer(self, vrs, values):
         self._set(vrs, values, Integer)
 
+    @_balanced
     def get_boolean(self, vrs):
         return self._get(vrs, Boolean, bool)
 
+    @_balanced
     def set_boolean(self, vrs, values):
         self._set(vrs, values, Boolean)
 
+    @_balanced
     def get_string(self, vrs):
         return self._get(vrs, String, str)
 
+    @_balanced
     def set_string(self, vrs, values):
         self._set(vrs, values, String)
 
@@ -255,6 +289,19 @@ class Slave(Fmi2Slave):
     def restore_internal_state(self, state: dict[str, Any]) -> None:
         """Inverse of :meth:`internal_state`; parameters and inputs are already restored."""
 
+    @_balanced
+    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None):
+        super().setup_experiment(start_time, stop_time, tolerance)
+
+    @_balanced
+    def enter_initialization_mode(self) -> None:
+        super().enter_initialization_mode()
+
+    @_balanced
+    def terminate(self) -> None:
+        super().terminate()
+
+    @_balanced
     def exit_initialization_mode(self) -> None:
         try:
             self.initialize()
@@ -263,6 +310,7 @@ class Slave(Fmi2Slave):
             raise
         self.initialized = True
 
+    @_balanced
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
             if not (step_size > 0.0 and math.isfinite(step_size)):
@@ -282,6 +330,7 @@ class Slave(Fmi2Slave):
     # ----------------------------------------------------------------------------------------------------------
     # FMU state
 
+    @_balanced
     def _get_fmu_state(self) -> dict[str, Any]:
         values = {
             var.name: self._getters[vr]()
@@ -290,6 +339,7 @@ class Slave(Fmi2Slave):
         }
         return {"variables": values, "initialized": self.initialized, "internal": self.internal_state()}
 
+    @_balanced
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         by_name = {var.name: vr for vr, var in self.vars.items()}
         for name, value in state["variables"].items():

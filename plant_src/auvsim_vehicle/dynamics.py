@@ -31,7 +31,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import StateError
+from .errors import SingularityError, StateError
 from .hydrodynamics import D, nu_current, nu_current_dot
 from .kinematics import COS_THETA_MIN, J, check_theta
 from .parameters import VehicleParameters
@@ -169,7 +169,7 @@ class VehicleModel:
         cphi, sphi = math.cos(phi), math.sin(phi)
         cth, sth = math.cos(theta), math.sin(theta)
         cpsi, spsi = math.cos(psi), math.sin(psi)
-        if not abs(cth) >= COS_THETA_MIN:
+        if not abs(cth) >= COS_THETA_MIN:  # also NaN
             check_theta(theta)  # raises SingularityError with the full message
         # R_zyx entries
         r11, r12, r13 = cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth
@@ -231,25 +231,32 @@ class VehicleModel:
         """Advance ``x`` by ``h`` seconds with classic RK4 in ``n_substeps`` equal sub-steps.
 
         ``tau`` (after :meth:`saturate`) and ``v_current`` are held constant over the step. Raises
-        :class:`StateError` if the result is not finite or has diverged, and ``SingularityError`` if the pitch
-        reaches +-90 deg; ``x`` itself is never modified.
+        :class:`StateError` if an input or the result is not finite or the state has diverged, and
+        ``SingularityError`` if the pitch reaches +-90 deg; ``x`` itself is never modified.
         """
         if not h > 0.0 or not math.isfinite(h):
             raise ValueError(f"step size must be a finite number > 0, got {h!r}")
         if not (isinstance(n_substeps, int) and n_substeps >= 1):
             raise ValueError(f"n_substeps must be an integer >= 1, got {n_substeps!r}")
+        check_finite("tau", tau)
+        check_finite("v_current", v_current)
         dt = h / n_substeps
         half = 0.5 * dt
         sixth = dt / 6.0
         f = self.derivative
         y = list(x)
         rng = range(12)
-        for _ in range(n_substeps):
-            k1 = f(y, tau, v_current)
-            k2 = f([y[i] + half * k1[i] for i in rng], tau, v_current)
-            k3 = f([y[i] + half * k2[i] for i in rng], tau, v_current)
-            k4 = f([y[i] + dt * k3[i] for i in rng], tau, v_current)
-            y = [y[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in rng]
+        try:
+            for _ in range(n_substeps):
+                k1 = f(y, tau, v_current)
+                k2 = f([y[i] + half * k1[i] for i in rng], tau, v_current)
+                k3 = f([y[i] + half * k2[i] for i in rng], tau, v_current)
+                k4 = f([y[i] + dt * k3[i] for i in rng], tau, v_current)
+                y = [y[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in rng]
+        except SingularityError:
+            raise
+        except (ValueError, OverflowError) as exc:  # math.cos(inf) and friends: the state blew up mid-step
+            raise StateError(f"state diverged within the step ({exc}); last finite state {list(x)}") from exc
         check_state(y)
         return y
 

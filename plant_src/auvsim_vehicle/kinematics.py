@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import SingularityError
+from .errors import SingularityError, StateError
 
 #: Smallest |cos(theta)| at which T_zyx is still evaluated. Below it (|theta| within about 0.057 deg of
 #: 90 deg) the Euler-angle rate transform is numerically meaningless and ``T_zyx`` raises instead.
@@ -42,12 +42,14 @@ def R_zyx(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
 def check_theta(theta: float) -> float:
     """Return cos(theta); raise :class:`SingularityError` if theta is too near +-90 deg."""
     cth = math.cos(theta)
-    if not abs(cth) >= COS_THETA_MIN:  # also catches NaN
+    if abs(cth) < COS_THETA_MIN:
         raise SingularityError(
             f"Euler-angle kinematics are singular at theta = +-90 deg: theta = {theta!r} rad "
             f"({math.degrees(theta):.4f} deg) gives |cos(theta)| = {abs(cth):.3g}, "
             f"below the limit {COS_THETA_MIN:g}"
         )
+    if not math.isfinite(cth):
+        raise StateError(f"pitch angle theta is not finite: {theta!r}")
     return cth
 
 

@@ -1,0 +1,225 @@
+"""Equations of motion: structural properties, analytic cross-checks, RK4 against solve_ivp."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from auvsim_vehicle import VehicleModel, builtin, state_derivative_reference
+from auvsim_vehicle.errors import SingularityError, StateError
+from auvsim_vehicle.hydrodynamics import D
+from auvsim_vehicle.restoring import g_vector
+from auvsim_vehicle.rigid_body import C_from_M
+
+RNG = np.random.default_rng(7)
+ODIN = builtin("odin_like")
+
+
+def random_vehicle():
+    """A vehicle with full (non-diagonal) symmetric positive-definite inertia and added mass, off-centre CG."""
+    A = RNG.normal(size=(6, 6))
+    I3 = RNG.normal(size=(3, 3))
+    return dataclasses.replace(
+        ODIN,
+        name="random",
+        inertia=tuple(map(tuple, I3 @ I3.T + 3 * np.eye(3))),
+        added_mass=tuple(map(tuple, 5 * (A @ A.T) + 10 * np.eye(6))),
+        r_G=tuple(RNG.normal(size=3) * 0.05),
+        r_B=tuple(RNG.normal(size=3) * 0.02),
+        volume=ODIN.volume * 1.01,
+    )
+
+
+def random_state(scale=0.5):
+    x = RNG.normal(size=12) * scale
+    x[4] = RNG.uniform(-1.2, 1.2)
+    return x
+
+
+@pytest.mark.parametrize("params", [ODIN, random_vehicle()], ids=["odin_like", "full_matrices"])
+def test_x_C_x_is_zero(params):
+    for M in (params.M_RB_matrix, params.M_A_matrix, params.M_matrix):
+        for _ in range(50):
+            x = RNG.normal(size=6)
+            C = C_from_M(M, x)
+            scale = np.abs(M).max() * (x @ x) * np.abs(x).max()
+            assert abs(x @ C @ x) <= 1e-14 * scale
+            np.testing.assert_allclose(C, -C.T, atol=0)
+
+
+@pytest.mark.parametrize("params", [ODIN, random_vehicle()], ids=["odin_like", "full_matrices"])
+def test_closed_form_equals_reference_matrices(params):
+    model = VehicleModel(params)
+    for _ in range(100):
+        x = random_state()
+        tau = RNG.normal(size=6) * 20
+        vc = RNG.normal(size=3) * 0.3
+        fast = np.array(model.derivative(list(x), list(tau), list(vc)))
+        ref = state_derivative_reference(params, x, tau, vc)
+        np.testing.assert_allclose(fast, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_term_methods_equal_reference_matrices():
+    params = random_vehicle()
+    model = VehicleModel(params)
+    for _ in range(20):
+        nu, w, nu_r = RNG.normal(size=6), RNG.normal(size=6), RNG.normal(size=6)
+        eta = random_state()[:6]
+        C = C_from_M(params.M_RB_matrix, nu) + C_from_M(params.M_A_matrix, nu_r)
+        np.testing.assert_allclose(model.coriolis_times(nu, w, nu_r), C @ w, atol=1e-12)
+        np.testing.assert_allclose(model.mass_times(w), params.M_matrix @ w, atol=1e-12)
+        np.testing.assert_allclose(
+            model.damping_times(nu_r, w), D(nu_r, params.linear_damping, params.quadratic_damping) @ w, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            model.restoring(eta[3], eta[4]), g_vector(eta, params.W, params.B, params.r_G, params.r_B), atol=1e-12
+        )
+
+
+def test_kinetic_energy_conserved_without_damping_restoring_or_input():
+    params = dataclasses.replace(
+        random_vehicle(), linear_damping=(0.0,) * 6, quadratic_damping=(0.0,) * 6, r_G=(0, 0, 0), r_B=(0, 0, 0),
+        volume=random_vehicle().mass / ODIN.rho,
+    )
+    model = VehicleModel(params)
+    x = [0.0] * 6 + list(RNG.normal(size=6) * 0.5)
+    E0 = model.kinetic_energy(x[6:])
+    for _ in range(2000):  # 20 s
+        x = model.rk4_step(x, [0.0] * 6, [0.0] * 3, 0.01)
+    assert model.kinetic_energy(x[6:]) == pytest.approx(E0, rel=1e-9)
+    assert max(abs(v) for v in x[9:]) > 0.05  # it really rotated
+
+
+def test_static_equilibrium_at_neutral_buoyancy():
+    model = VehicleModel(ODIN)
+    assert ODIN.W == pytest.approx(ODIN.B, rel=1e-14)
+    for eta in ([0, 0, 0, 0, 0, 0], [3.0, -2.0, 7.5, 0.0, 0.0, 1.2]):
+        xdot = model.derivative(list(eta) + [0.0] * 6, [0.0] * 6, [0.0] * 3)
+        assert max(abs(v) for v in xdot) <= 1e-12
+    # tilted, it rights itself: the pitch acceleration opposes the pitch
+    xdot = model.derivative([0, 0, 0, 0, 0.2, 0] + [0.0] * 6, [0.0] * 6, [0.0] * 3)
+    assert xdot[10] < 0
+
+
+def test_surge_with_linear_damping_matches_first_order_solution():
+    params = dataclasses.replace(ODIN, quadratic_damping=(0.0,) * 6, r_G=(0.0, 0.0, 0.0))
+    model = VehicleModel(params)
+    m11 = params.M_matrix[0, 0]
+    d = params.linear_damping[0]
+    X = 10.0
+    x = [0.0] * 12
+    h = 0.01
+    for k in range(1, 3001):
+        x = model.rk4_step(x, [X, 0, 0, 0, 0, 0], [0, 0, 0], h)
+        if k % 500 == 0:
+            t = k * h
+            u = X / d * (1 - math.exp(-d * t / m11))
+            xpos = X / d * (t - m11 / d * (1 - math.exp(-d * t / m11)))
+            assert x[6] == pytest.approx(u, rel=1e-10)
+            assert x[0] == pytest.approx(xpos, rel=1e-10)
+    assert max(abs(v) for i, v in enumerate(x) if i not in (0, 6)) == 0.0
+
+
+def test_terminal_surge_speed_with_quadratic_damping():
+    model = VehicleModel(ODIN)
+    dl, dq = ODIN.linear_damping[0], ODIN.quadratic_damping[0]
+    X = 10.0
+    x = [0.0] * 12
+    for _ in range(12000):
+        x = model.rk4_step(x, [X, 0, 0, 0, 0, 0], [0, 0, 0], 0.01)
+    u_terminal = (-dl + math.sqrt(dl * dl + 4 * dq * X)) / (2 * dq)
+    assert x[6] == pytest.approx(u_terminal, rel=1e-9)
+
+
+def test_rk4_matches_solve_ivp_with_held_inputs():
+    params = random_vehicle()
+    model = VehicleModel(params)
+    x0 = random_state(0.3)
+    tau = RNG.normal(size=6) * 15
+    vc = [0.1, -0.05, 0.02]
+    T, h = 10.0, 0.01
+    sol = solve_ivp(lambda t, x: state_derivative_reference(params, x, tau, vc), (0, T), x0,
+                    method="DOP853", rtol=1e-13, atol=1e-13, dense_output=True)
+    # RK4's global error is O(h^4): within 1e-7 with one sub-step, and 8^4 = 4096 times smaller with eight,
+    # down to the reference's own error (DOP853 at rtol 1e-13 over 10 s: about 5e-11 here).
+    errors = {}
+    for n_substeps in (1, 8):
+        x, err = list(x0), 0.0
+        for k in range(1, 1001):
+            x = model.rk4_step(x, list(tau), vc, h, n_substeps)
+            if k % 100 == 0:
+                err = max(err, np.abs(np.subtract(x, sol.sol(k * h))).max())
+        errors[n_substeps] = err
+    assert errors[1] < 1e-7
+    assert errors[8] < 2e-10
+
+
+def test_substeps_converge_at_fourth_order():
+    model = VehicleModel(random_vehicle())
+    x0, tau, vc = list(random_state(0.5)), list(RNG.normal(size=6) * 30), [0.2, 0.1, 0.0]
+    exact = model.rk4_step(x0, tau, vc, 0.5, n_substeps=256)
+    err = [np.abs(np.subtract(model.rk4_step(x0, tau, vc, 0.5, n_substeps=n), exact)).max() for n in (2, 4, 8)]
+    assert 10 < err[0] / err[1] < 24 and 10 < err[1] / err[2] < 24  # ~16 = 2^4
+
+
+def test_current_enters_through_relative_velocity():
+    model = VehicleModel(ODIN)
+    # a vehicle drifting with the current feels no damping: no acceleration
+    vc = [0.1, 0.2, 0.0]
+    xdot = model.derivative([0, 0, 0, 0, 0, 0, 0.1, 0.2, 0.0, 0, 0, 0], [0.0] * 6, vc)
+    assert max(abs(v) for v in xdot[6:]) <= 1e-15
+    # at rest in a current it is pushed along with it
+    xdot = model.derivative([0.0] * 12, [0.0] * 6, vc)
+    assert xdot[6] > 0 and xdot[7] > 0
+    # after a long time at rest in a constant current it moves with the current
+    x = [0.0] * 12
+    for _ in range(6000):
+        x = model.rk4_step(x, [0.0] * 6, vc, 0.01)
+    assert x[6] == pytest.approx(0.1, rel=1e-3) and x[7] == pytest.approx(0.2, rel=1e-3)
+
+
+def test_turning_vehicle_in_constant_current_is_consistent():
+    # A vehicle yawing in a still-water frame moving with the current behaves as in still water: relative
+    # motion only. Compare: current c with the vehicle's ground velocity = still-water velocity + c.
+    model = VehicleModel(ODIN)
+    vc = [0.15, -0.1, 0.0]
+    tau = [5.0, 0.0, 0.0, 0.0, 0.0, 2.0]
+    still = [0.0] * 12
+    moving = [0.0] * 6 + [vc[0], vc[1], 0.0, 0.0, 0.0, 0.0]
+    for k in range(3000):
+        still = model.rk4_step(still, tau, [0, 0, 0], 0.01)
+        moving = model.rk4_step(moving, tau, vc, 0.01)
+    t = 30.0
+    np.testing.assert_allclose(moving[3:6], still[3:6], atol=1e-9)
+    np.testing.assert_allclose([moving[0] - vc[0] * t, moving[1] - vc[1] * t], still[:2], atol=1e-8)
+    np.testing.assert_allclose(model.relative_velocity(moving, vc), still[6:], atol=1e-9)
+
+
+def test_rk4_rejects_bad_step_and_never_returns_nan():
+    model = VehicleModel(ODIN)
+    x = [0.0] * 12
+    for h in (0.0, -0.01, math.nan, math.inf):
+        with pytest.raises(ValueError, match="step size must be a finite number > 0"):
+            model.rk4_step(x, [0.0] * 6, [0.0] * 3, h)
+    with pytest.raises(ValueError, match="n_substeps must be an integer >= 1, got 0"):
+        model.rk4_step(x, [0.0] * 6, [0.0] * 3, 0.01, 0)
+    with pytest.raises(StateError, match=r"tau must be finite; got tau\[1\] = nan"):
+        model.rk4_step(x, [math.nan, 0, 0, 0, 0, 0], [0.0] * 3, 0.01)
+    with pytest.raises(StateError, match=r"v_current must be finite; got v_current\[3\] = inf"):
+        model.rk4_step(x, [0.0] * 6, [0.0, 0.0, math.inf], 0.01)
+    with pytest.raises(StateError, match="diverged|not finite"):
+        model.rk4_step(x, [1e305, 0, 0, 0, 0, 0], [0.0] * 3, 0.01)
+    with pytest.raises(SingularityError):
+        model.rk4_step([0, 0, 0, 0, math.pi / 2, 0] + [0.0] * 6, [0.0] * 6, [0.0] * 3, 0.01)
+    assert x == [0.0] * 12  # the caller's state is untouched
+
+
+def test_thruster_limits():
+    model = VehicleModel(ODIN)
+    tau = [500.0, -500.0, 10.0, 80.0, -80.0, 1.0]
+    assert model.saturate(tau) == tau
+    assert model.saturate(tau, limit=True) == [200.0, -200.0, 10.0, 50.0, -50.0, 1.0]
+    assert model.saturate(tau, limit=True, scale=0.5) == [100.0, -100.0, 10.0, 25.0, -25.0, 1.0]
