@@ -28,6 +28,12 @@ UNITS: dict[str, dict[str, int]] = {
     "N/m2": {"kg": 1, "m": -1, "s": -2},
     "N/m4": {"kg": 1, "m": -3, "s": -2},
     "m2": {"m": 2},
+    "rad/s2": {"rad": 1, "s": -2},
+    "N/m3": {"kg": 1, "m": -2, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m/rad3": {"kg": 1, "m": 2, "s": -2, "rad": -3},
+    "m/(N.s)": {"kg": -1, "s": 1},
+    "rad/(N.m.s)": {"kg": -1, "m": -2, "s": 1, "rad": 1},
 }
 
 #: unit name -> {display unit: factor}, where display value = factor * value
