@@ -54,6 +54,9 @@ FMUS: dict[str, FmuSpec] = {
     "OceanCurrent": FmuSpec(
         "OceanCurrent", "auvsim_current.fmu_slave:OceanCurrent", ("auvsim_fmi", "auvsim_vehicle", "auvsim_current")
     ),
+    "FuzzySMC": FmuSpec(
+        "FuzzySMC", "auvsim_control.fmu_slave:FuzzySMC", ("auvsim_fmi", "auvsim_vehicle", "auvsim_control")
+    ),
 }
 
 _ENTRY_TEMPLATE = '''\

@@ -1,0 +1,24 @@
+"""Controller core: fuzzy sliding-mode region tracking for a 6-DOF AUV, pure numpy/float, no FMI import.
+
+Modules, one concern each:
+
+* :mod:`.region`       the spherical position region, the attitude bands, the region error ``dxi`` and its bounds
+* :mod:`.fuzzy`        the Mamdani fuzzy gain K(s, s_dot) with the paper's rule base (Table 1) as data
+* :mod:`.sliding_mode` ``J`` applied to vectors, filtered differences, ``tau_eq``, the switching term
+* :mod:`.reference`    the moving region's centre on a straight line, constant attitude
+* :mod:`.nominal`      the controller's nominal vehicle model with a mismatch factor
+* :mod:`.controller`   the validated parameters, one sample of the control law, its sampling schedule, state
+* :mod:`.fmu_slave`    the pythonfmu wrapper FuzzySMC (the only module that imports pythonfmu)
+"""
+from .controller import MODES, Controller, ControllerOutput, ControllerParameters, sample_indices
+from .fuzzy import RULE_TABLE, FuzzyGain
+
+__all__ = [
+    "MODES",
+    "RULE_TABLE",
+    "Controller",
+    "ControllerOutput",
+    "ControllerParameters",
+    "FuzzyGain",
+    "sample_indices",
+]

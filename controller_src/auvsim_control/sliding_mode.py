@@ -1,0 +1,176 @@
+"""Sliding variable, equivalent control and switching term (paper eqs. 8-16), on Python floats.
+
+With the reference rate ``eta_d_dot`` and the (bounded) region error, all 6-vectors:
+
+    v_r    = J(eta)^-1 (eta_d_dot - w),    w = bound(alpha dxi)                (body frame, m/s, rad/s)
+    s      = nu - v_r
+    tau_eq = M_hat v_r_dot + C_hat(nu) v_r + D_hat(nu) v_r + g_hat(eta)
+    tau    = tau_eq + tau_sw - J(eta)^T bound(dxi)                              (body frame, N, N m)
+
+Deviations from the paper, each deliberate:
+
+* **Slotine-Li form.** The paper's eq. 14 writes ``C(v) v + D(v) v``; with ``s = 0`` that equals
+  ``C(nu) v_r + D(nu) v_r`` used here, the standard form for which ``M s_dot = -(C + D) s - K sat(s/delta) - J^T dxi``
+  holds exactly (exact model, no current) and ``s^T C(nu) s = 0`` gives the Lyapunov decrease.
+* **S = I.** The regions are of fixed size, so the paper's ``S^-1 S_dot d_eta`` term is zero and dropped.
+* **The ``alpha`` gain** (m/(N s), rad/(N m s)) scales the region error into a velocity (the paper has none).
+* **Bounds.** The approach velocity ``alpha dxi`` and the region force ``dxi`` are bounded separately (see
+  :func:`auvsim_control.region.bound_region_vector`); both are positive scalings of ``dxi``'s blocks, so the
+  cross terms of the Lyapunov derivative still cancel and the region term stays dissipative.
+* **Filtered differences.** ``v_r_dot`` (for ``tau_eq``) and ``s_dot`` (a fuzzy input) are not measured. Each
+  is the backward difference over the sample interval ``dt`` passed through a first-order low-pass with time
+  constant ``T_f`` (backward-Euler discretisation of ``T_f y_dot + y = x_dot``):
+
+      raw_j = (x_j - x_{j-1}) / dt_j,     y_j = y_{j-1} + a_j (raw_j - y_{j-1}),   a_j = dt_j / (T_f + dt_j)
+
+  ``T_f = 0`` gives the plain backward difference. At the first sample there is no previous value: ``y = 0``.
+
+Switching term by mode (``K`` in N, N m; ``delta`` the boundary layer in m/s, rad/s):
+
+* ``fuzzy_smc``: ``-K_fuzzy(s, s_dot) sat(s / delta)`` (the paper's law, eq. 16);
+* ``smc_sign``:  ``-K_smc sgn(s)`` (conventional SMC, eq. 9);
+* ``smc_sat``:   ``-K_smc sat(s / delta)``;
+* ``point``:     as ``fuzzy_smc``, with the region error replaced by the linear error ``k d_eta``.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from auvsim_vehicle.dynamics import VehicleModel
+from auvsim_vehicle.kinematics import check_theta
+
+
+class Frame:
+    """``J(eta)`` of one attitude, applied to vectors without building matrices.
+
+    ``J = blockdiag(R_zyx, T_zyx)``; :meth:`inv_times` gives ``J^-1 w = [R^T w[:3], T^-1 w[3:]]`` (defined at
+    every attitude) and :meth:`transpose_times` gives ``J^T f = [R^T f[:3], T^T f[3:]]``, which raises
+    ``SingularityError`` near theta = +-90 deg like :func:`auvsim_vehicle.kinematics.T_zyx`.
+    """
+
+    __slots__ = ("R", "cphi", "sphi", "cth", "sth", "_theta")
+
+    def __init__(self, phi: float, theta: float, psi: float):
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth, sth = math.cos(theta), math.sin(theta)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        self.R = (
+            cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth,
+            spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi,
+            -sth, cth * sphi, cth * cphi,
+        )  # fmt: skip
+        self.cphi, self.sphi, self.cth, self.sth = cphi, sphi, cth, sth
+        self._theta = theta
+
+    def _RT(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        r11, r12, r13, r21, r22, r23, r31, r32, r33 = self.R
+        return (r11 * x + r21 * y + r31 * z, r12 * x + r22 * y + r32 * z, r13 * x + r23 * y + r33 * z)
+
+    def inv_times(self, w: Sequence[float]) -> tuple[float, ...]:
+        """``J^-1 w``: NED rates (m/s) and Euler-angle rates (rad/s) to body velocities."""
+        cphi, sphi, cth, sth = self.cphi, self.sphi, self.cth, self.sth
+        a, b, c = w[3], w[4], w[5]
+        return (*self._RT(w[0], w[1], w[2]), a - sth * c, cphi * b + cth * sphi * c, -sphi * b + cth * cphi * c)
+
+    def transpose_times(self, f: Sequence[float]) -> tuple[float, ...]:
+        """``J^T f``: a generalized force in eta coordinates (N, N m per rad) to the body frame (N, N m)."""
+        if not abs(self.cth) >= 1e-3:
+            check_theta(self._theta)
+        cphi, sphi, cth = self.cphi, self.sphi, self.cth
+        tth = self.sth / cth
+        a, b, c = f[3], f[4], f[5]
+        return (
+            *self._RT(f[0], f[1], f[2]),
+            a,
+            sphi * tth * a + cphi * b + sphi / cth * c,
+            cphi * tth * a - sphi * b + cphi / cth * c,
+        )
+
+
+class DerivativeFilter:
+    """Filtered backward difference of an n-vector (see the module docstring for the filter).
+
+    ``time_constant`` T_f (s, >= 0). The memories, ``previous`` (the last sample, ``None`` before the first)
+    and ``value`` (the last estimate), are the whole state; :meth:`get_state` / :meth:`set_state` round-trip
+    them exactly (JSON-safe). :meth:`estimate` does not change them, so a caller can commit a sample only
+    once everything computed from it is known to be good.
+    """
+
+    def __init__(self, n: int, time_constant: float):
+        self.n = n
+        self.time_constant = float(time_constant)
+        self.previous: list[float] | None = None
+        self.value = [0.0] * n
+
+    def reset(self) -> None:
+        """Forget every sample."""
+        self.previous = None
+        self.value = [0.0] * self.n
+
+    def estimate(self, x: Sequence[float], dt: float) -> list[float]:
+        """The estimate after the sample ``x`` taken ``dt`` seconds (> 0) after the previous one."""
+        prev = self.previous
+        if prev is None:
+            return [0.0] * self.n
+        a = dt / (self.time_constant + dt)
+        inv = 1.0 / dt
+        return [e + a * ((xi - pi) * inv - e) for xi, pi, e in zip(x, prev, self.value)]
+
+    def commit(self, x: Sequence[float], value: Sequence[float]) -> None:
+        """Store the sample ``x`` and its estimate ``value`` (from :meth:`estimate`)."""
+        self.previous = list(x)
+        self.value = list(value)
+
+    def update(self, x: Sequence[float], dt: float) -> list[float]:
+        """:meth:`estimate` then :meth:`commit`; returns the new estimate."""
+        value = self.estimate(x, dt)
+        self.commit(x, value)
+        return value
+
+    def get_state(self) -> dict[str, Any]:
+        return {"previous": None if self.previous is None else list(self.previous), "value": list(self.value)}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        prev = state["previous"]
+        self.previous = None if prev is None else [float(v) for v in prev]
+        self.value = [float(v) for v in state["value"]]
+
+
+def equivalent_control(
+    model: VehicleModel,
+    eta: Sequence[float],
+    nu: Sequence[float],
+    v_r: Sequence[float],
+    v_r_dot: Sequence[float],
+) -> list[float]:
+    """``tau_eq = M v_r_dot + C(nu) v_r + D(nu) v_r + g(eta)`` (N, N m, body frame) of a nominal ``model``.
+
+    ``C(nu) = C_RB(nu) + C_A(nu)`` and ``D(nu)`` use the measured velocity: the controller does not know the
+    current, so it cannot form ``nu_r``.
+    """
+    m = model.mass_times(v_r_dot)
+    c = model.coriolis_times(nu, v_r)
+    d = model.damping_times(nu, v_r)
+    g = model.restoring(eta[3], eta[4])
+    return [m[i] + c[i] + d[i] + g[i] for i in range(6)]
+
+
+def sat(x: float) -> float:
+    """Saturation: ``x`` clipped to [-1, 1]."""
+    return 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
+
+
+def sgn(x: float) -> float:
+    """Signum with ``sgn(0) = 0``."""
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def switching_term(
+    s: Sequence[float], K: Sequence[float], delta: Sequence[float], use_sign: bool
+) -> list[float]:
+    """``-K sgn(s)`` when ``use_sign``, else ``-K sat(s / delta)`` (N, N m)."""
+    if use_sign:
+        return [-k * sgn(si) for si, k in zip(s, K)]
+    return [-k * sat(si / d) for si, k, d in zip(s, K, delta)]
