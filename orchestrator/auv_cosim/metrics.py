@@ -1,0 +1,140 @@
+"""Metrics of a closed-loop run, as pure numpy functions over the recorded structured array.
+
+The array has a ``time`` column and the columns of :data:`auv_cosim.plain_loop.COLUMNS` (the orchestrator's
+CSV uses the same names). Definitions:
+
+* **distance** ``d(t) = |plant.eta[1:3] - controller.eta_d[1:3]|`` (m), the distance to the moving centre.
+* **time to enter** (s): the first recorded time with ``d <= kappa_r`` (the position sphere; attitude is
+  measured separately).
+* **fraction within** ``kappa_r + tolerance`` (default 0.01 m), and **fraction strictly inside**
+  (``d < kappa_r``), over the rows from the entry on (both 0 if the vehicle never enters).
+* **max attitude error** (rad): ``max |wrap(eta[4:6] - eta_d[4:6])|`` over the rows from the entry on.
+* **control energy** (N^2 s): ``int tau^T tau dt`` of the applied force ``plant.tau_applied``; the entries in N
+  and N m are summed as numbers. ``tau_applied`` at ``t_k`` is the force held over ``[t_{k-1}, t_k]``, so the
+  integral is the exact sum ``sum_k |tau_k|^2 (t_k - t_{k-1})`` of the piecewise-constant force.
+* **mechanical work** (J): ``int |tau . nu| dt`` (rectangle rule with ``nu`` at the end of each interval), the
+  work the thrusters do on the vehicle, counted positive whichever its sign.
+* **chattering index** (N/s): the total variation of ``tau_applied`` per second,
+  ``sum_k sum_i |tau_i(t_k) - tau_i(t_{k-1})| / (t_end - t_start)`` over a window (N and N m summed as numbers).
+  A smooth force that goes somewhere and settles scores its net changes; a force that flips sign every
+  step scores twice its amplitude per step.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+_POS = ("plant.eta[1]", "plant.eta[2]", "plant.eta[3]")
+_POS_D = ("controller.eta_d[1]", "controller.eta_d[2]", "controller.eta_d[3]")
+_ATT = ("plant.eta[4]", "plant.eta[5]", "plant.eta[6]")
+_ATT_D = ("controller.eta_d[4]", "controller.eta_d[5]", "controller.eta_d[6]")
+_TAU = tuple(f"plant.tau_applied[{i}]" for i in range(1, 7))
+_NU = tuple(f"plant.nu[{i}]" for i in range(1, 7))
+
+
+def _columns(result: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
+    missing = [n for n in names if n not in (result.dtype.names or ())]
+    if missing:
+        raise KeyError(f"result has no columns {missing}")
+    return np.column_stack([result[n] for n in names])
+
+
+def distance_to_centre(result: np.ndarray) -> np.ndarray:
+    """``|eta[1:3] - eta_d[1:3]|`` at every row, m."""
+    return np.linalg.norm(_columns(result, _POS) - _columns(result, _POS_D), axis=1)
+
+
+def attitude_error(result: np.ndarray) -> np.ndarray:
+    """Wrapped roll, pitch and yaw errors ``eta[4:6] - eta_d[4:6]`` at every row, rad (rows x 3)."""
+    e = _columns(result, _ATT) - _columns(result, _ATT_D)
+    return np.remainder(e + math.pi, 2.0 * math.pi) - math.pi
+
+
+def entry_index(result: np.ndarray, kappa_r: float) -> int | None:
+    """Index of the first row with ``distance <= kappa_r``; ``None`` if there is none."""
+    hits = np.flatnonzero(distance_to_centre(result) <= kappa_r)
+    return int(hits[0]) if hits.size else None
+
+
+def time_to_enter(result: np.ndarray, kappa_r: float) -> float | None:
+    """First time (s) the vehicle is within ``kappa_r`` of the moving centre; ``None`` if never."""
+    i = entry_index(result, kappa_r)
+    return None if i is None else float(result["time"][i])
+
+
+def fraction_within(result: np.ndarray, kappa_r: float, tolerance: float = 0.01, strict: bool = False) -> float:
+    """Fraction of the rows from the entry on with ``distance <= kappa_r + tolerance`` (``strict``: with
+    ``distance < kappa_r``); 0 if the vehicle never enters."""
+    i = entry_index(result, kappa_r)
+    if i is None:
+        return 0.0
+    d = distance_to_centre(result)[i:]
+    return float(np.mean(d < kappa_r if strict else d <= kappa_r + tolerance))
+
+
+def max_attitude_error(result: np.ndarray, start_index: int = 0) -> float:
+    """Largest absolute roll, pitch or yaw error (rad) over the rows from ``start_index`` on."""
+    return float(np.max(np.abs(attitude_error(result)[start_index:])))
+
+
+def _window(result: np.ndarray, t_from: float | None) -> np.ndarray:
+    if t_from is None:
+        return result
+    return result[result["time"] >= t_from]
+
+
+def control_energy(result: np.ndarray, t_from: float | None = None) -> float:
+    """``int tau_applied^T tau_applied dt`` (N^2 s) over the rows at or after ``t_from`` (s)."""
+    r = _window(result, t_from)
+    tau = _columns(r, _TAU)
+    return float(np.sum(np.sum(tau[1:] ** 2, axis=1) * np.diff(r["time"])))
+
+
+def mechanical_work(result: np.ndarray, t_from: float | None = None) -> float:
+    """``int |tau_applied . nu| dt`` (J) over the rows at or after ``t_from`` (s)."""
+    r = _window(result, t_from)
+    power = np.abs(np.sum(_columns(r, _TAU) * _columns(r, _NU), axis=1))
+    return float(np.sum(power[1:] * np.diff(r["time"])))
+
+
+def chattering_index(result: np.ndarray, t_from: float | None = None) -> float:
+    """Total variation of ``tau_applied`` per second (N/s) over the rows at or after ``t_from`` (s)."""
+    r = _window(result, t_from)
+    t = r["time"]
+    if len(t) < 2 or t[-1] <= t[0]:
+        return 0.0
+    return float(np.sum(np.abs(np.diff(_columns(r, _TAU), axis=0))) / (t[-1] - t[0]))
+
+
+def max_abs_tau(result: np.ndarray) -> list[float]:
+    """Largest ``|tau_applied[i]|`` over the run, per DOF (N, N m)."""
+    return np.max(np.abs(_columns(result, _TAU)), axis=0).tolist()
+
+
+def summarize(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> dict[str, Any]:
+    """The metrics of one run as a JSON-safe dict (``None`` where the vehicle never entered the region).
+
+    ``*_after_entry`` quantities are over the rows from the entry on; the others over the whole run.
+    """
+    i = entry_index(result, kappa_r)
+    t_enter = None if i is None else float(result["time"][i])
+    d = distance_to_centre(result)
+    return {
+        "kappa_r": float(kappa_r),
+        "tolerance": float(tolerance),
+        "duration": float(result["time"][-1] - result["time"][0]),
+        "time_to_enter": t_enter,
+        "fraction_within_tolerance": fraction_within(result, kappa_r, tolerance),
+        "fraction_strictly_inside": fraction_within(result, kappa_r, tolerance, strict=True),
+        "max_distance_after_entry": None if i is None else float(np.max(d[i:])),
+        "final_distance": float(d[-1]),
+        "max_attitude_error_after_entry": None if i is None else max_attitude_error(result, i),
+        "control_energy": control_energy(result),
+        "control_energy_after_entry": None if i is None else control_energy(result, t_enter),
+        "mechanical_work": mechanical_work(result),
+        "chattering_index": chattering_index(result),
+        "chattering_index_after_entry": None if i is None else chattering_index(result, t_enter),
+        "max_abs_tau": max_abs_tau(result),
+    }
