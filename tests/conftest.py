@@ -41,7 +41,7 @@ class Driver:
         self.vars = {v.name: v for v in self.md.modelVariables}
         #: (status, message) of every message the FMU logged
         self.log: list[tuple[int, str]] = []
-        self.callbacks = make_callbacks(lambda inst, status, cat, msg: self.log.append((status, msg)))
+        self.callbacks = make_callbacks(instance, lambda inst, status, cat, msg: self.log.append((status, msg)))
         self.fmu = FMU2Slave(
             guid=self.md.guid,
             unzipDirectory=self.dir,
@@ -110,3 +110,36 @@ def driver():
             d.free()
         except Exception:
             pass
+
+
+@pytest.fixture(scope="session")
+def probe_fmu(build_dir) -> Path:
+    """The SignalProbe test FMU (tests/auvsim_testfmu): typed signals and failures on demand."""
+    from auv_cosim.build import FmuSpec, build_fmu
+
+    return build_fmu(FmuSpec("SignalProbe", "auvsim_testfmu.fmu_slave:SignalProbe", ("auvsim_fmi", "auvsim_testfmu")),
+                     build_dir)
+
+
+@pytest.fixture(scope="session")
+def paper_ssp(built_fmu, build_dir) -> Path:
+    """The paper's system as an SSP over FMUs freshly built from the sources."""
+    from auv_cosim.build import build_paper_ssp
+    from auv_cosim.system import paper_system
+
+    for comp in paper_system().components:
+        built_fmu(Path(comp.source).stem)
+    return build_paper_ssp(build_dir)
+
+
+@pytest.fixture
+def paper_scenario(paper_ssp, tmp_path):
+    """``paper_scenario(**settings)``: the paper's scenario over the fresh SSP, writing into tmp_path."""
+    from auv_cosim.scenario import load_scenario
+
+    def make(**overrides):
+        overrides.setdefault("output_dir", str(tmp_path / "out"))
+        overrides.setdefault("progress", False)
+        return load_scenario(REPO / "scenarios" / "paper.toml", system=str(paper_ssp), **overrides)
+
+    return make

@@ -139,13 +139,17 @@ def package_files(name: str) -> dict[str, Path]:
     return out
 
 
-def build_fmu(model: str, dest: str | Path, validate: bool = True) -> Path:
-    """Build one FMU (``AUVPlant``, ``OceanCurrent``, ...) into the folder ``dest``; return its path."""
+def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> Path:
+    """Build one FMU (``AUVPlant``, ``OceanCurrent``, ``FuzzySMC``, or any :class:`FmuSpec`) into the folder
+    ``dest``; return its path."""
     from pythonfmu.builder import FmuBuilder
 
-    if model not in FMUS:
+    if isinstance(model, FmuSpec):
+        spec, model = model, model.model
+    elif model in FMUS:
+        spec = FMUS[model]
+    else:
         raise BuildError(f"unknown FMU {model!r}; known FMUs are {sorted(FMUS)}")
-    spec = FMUS[model]
     # Import the slave from the installed packages first: otherwise pythonfmu's builder would import them from
     # the temporary copy, which is gone after the build.
     importlib.import_module(spec.module)
@@ -191,8 +195,24 @@ def build_fmu(model: str, dest: str | Path, validate: bool = True) -> Path:
 
 
 def build_all(dest: str | Path, models: list[str] | None = None) -> list[Path]:
-    """Build the named FMUs (all by default) into ``dest``."""
-    return [build_fmu(m, dest) for m in (models or list(FMUS))]
+    """Build the named FMUs (all by default) into ``dest``, then the paper's system as an SSP from the FMUs
+    in ``dest``."""
+    built = [build_fmu(m, dest) for m in (models or list(FMUS))]
+    return built + [build_paper_ssp(dest)]
+
+
+def build_paper_ssp(dest: str | Path) -> Path:
+    """Write ``<dest>/AUVRegionTracking.ssp``: the paper's system over the FMUs found in ``dest``."""
+    from .ssp import write_ssp
+    from .system import paper_system
+
+    dest = Path(dest)
+    spec = paper_system()
+    fmus = {c.source: dest / Path(c.source).name for c in spec.components}
+    missing = [str(p) for p in fmus.values() if not p.is_file()]
+    if missing:
+        raise BuildError(f"cannot write the {spec.name} system: missing FMUs {missing}; build them first")
+    return write_ssp(spec, fmus, dest / f"{spec.name}.ssp")
 
 
 def validate_fmu(path: str | Path) -> list[str]:

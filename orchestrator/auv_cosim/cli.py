@@ -1,34 +1,147 @@
-"""Command line: ``auv-cosim build | run | validate | compare``."""
+"""Command line: ``auv-cosim run | compare | validate | build``."""
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
+from typing import Any
 
 from . import __version__
+from .errors import ProblemsError, StepError
 
 EPILOG = """\
 examples:
-  auv-cosim build                      build every FMU into ./fmus
-  auv-cosim build --only AUVPlant -d out
+  auv-cosim run scenarios/paper.toml                 the paper's scenario: results, summary, figures
+  auv-cosim run scenarios/paper.toml --mode smc_sign --output results/sign
+  auv-cosim run scenarios/paper.toml --set current.speed=0.1 --stop-time 60
+  auv-cosim compare scenarios/paper.toml             fuzzy_smc vs smc_sign vs point, table and figure
+  auv-cosim validate                                 check fmus/*.fmu and fmus/*.ssp (exit code = problems)
+  auv-cosim build                                    rebuild every FMU and the SSP into ./fmus
 """
 
+COMPARE_MODES = ("fuzzy_smc", "smc_sign", "point")
 
-def _cmd_build(args: argparse.Namespace) -> int:
-    from .build import FMUS, BuildError, build_fmu
 
-    models = args.only or list(FMUS)
-    for model in models:
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``"current.speed=0.1"`` -> ``("current.speed", 0.1)``; true/false, integers, floats, else a string."""
+    key, eq, raw = text.partition("=")
+    if not eq or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected component.variable=value, got {text!r}")
+    raw = raw.strip()
+    value: Any
+    if raw.lower() in ("true", "false"):
+        value = raw.lower() == "true"
+    else:
         try:
-            path = build_fmu(model, args.dest)
-        except BuildError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 1
-        print(f"built {path}")
+            value = int(raw)
+        except ValueError:
+            try:
+                value = float(raw)
+            except ValueError:
+                value = raw
+    return key.strip(), value
+
+
+def _load(args: argparse.Namespace, **extra: Any):
+    from .scenario import load_scenario
+
+    overrides: dict[str, Any] = {"stop_time": args.stop_time, "step_size": args.step_size,
+                                 "algorithm": args.algorithm, "controller_mode": getattr(args, "mode", None)}
+    overrides.update(extra)
+    scenario = load_scenario(args.scenario, **overrides)
+    if args.set:
+        scenario = scenario.with_changes(parameters=dict(args.set))
+    if args.no_progress:
+        scenario = scenario.with_changes(progress=False)
+    return scenario
+
+
+def _print_summary(result) -> None:
+    r, m = result.report, result.metrics
+    print(f"scenario {result.scenario.name!r}: {r.status}, {r.steps} steps, {r.time:g} s simulated in "
+          f"{r.wall_time:.2f} s wall ({r.real_time_factor:.0f}x real time)")
+    if m:
+        def fmt(v, unit="", digits=3):
+            return "never" if v is None else f"{v:.{digits}g}{unit}"
+
+        print(f"  time to enter the region         {fmt(m['time_to_enter'], ' s')}")
+        print(f"  after entry, within kappa_r+1 cm {fmt(100 * m['fraction_within_tolerance'], ' %', 4)}")
+        print(f"  after entry, strictly inside     {fmt(100 * m['fraction_strictly_inside'], ' %', 4)}")
+        print(f"  max attitude error after entry   {fmt(m['max_attitude_error_after_entry'], ' rad')}")
+        print(f"  control energy                   {fmt(m['control_energy'], ' N^2 s', 4)}")
+        print(f"  chattering index                 {fmt(m['chattering_index'], ' N/s', 4)}")
+    print(f"  results: {result.csv}")
+    print(f"  summary: {result.summary}")
+    for f in result.figures:
+        print(f"  figure:  {f}")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .run import run_scenario
+
+    scenario = _load(args)
+    try:
+        result = run_scenario(scenario, output_dir=args.output, figures=not args.no_figures)
+    except StepError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        res = getattr(exc, "result", None)
+        if res is not None:
+            print(f"the {res.report.rows} rows recorded before the failure are in {res.csv}", file=sys.stderr)
+        return 1
+    _print_summary(result)
+    return 0 if result.ok else 130
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare_modes
+
+    scenario = _load(args)
+    table = compare_modes(scenario, modes=args.modes, output_dir=args.output)
+    print(table.markdown)
+    print(f"\ntable: {table.markdown_path}\nfigure: {table.figure}")
     return 0
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .validate import validate_paths
+
+    problems = validate_paths(args.paths or [Path("fmus")])
+    for line in problems:
+        print(line)
+    print(f"{len(problems)} problem(s) found" if problems else "no problems found")
+    return min(len(problems), 255)
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from .build import FMUS, BuildError, build_fmu, build_paper_ssp
+
+    models = args.only or list(FMUS)
+    try:
+        for model in models:
+            print(f"built {build_fmu(model, args.dest)}")
+        if not args.only:
+            print(f"built {build_paper_ssp(args.dest)}")
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, help="scenario file (.toml), e.g. scenarios/paper.toml")
+    p.add_argument("-o", "--output", type=Path, help="output folder (default: the scenario's output_dir)")
+    p.add_argument("--stop-time", type=float, help="override the stop time, s")
+    p.add_argument("--step-size", type=float, help="override the base communication step, s")
+    p.add_argument("--algorithm", choices=("jacobi", "gauss_seidel"), help="override the master algorithm")
+    p.add_argument("--set", action="append", type=parse_assignment, metavar="COMPONENT.VARIABLE=VALUE",
+                   help="override a start value (repeatable), e.g. --set current.speed=0.1")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def make_parser() -> argparse.ArgumentParser:
+    from .build import FMUS
+
     parser = argparse.ArgumentParser(
         prog="auv-cosim",
         description="FMI co-simulation of an AUV under fuzzy sliding-mode region-tracking control.",
@@ -36,21 +149,48 @@ def make_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"auv-cosim {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log FMU messages and events")
     sub = parser.add_subparsers(dest="command", required=True)
-    from .build import FMUS
 
-    b = sub.add_parser("build", help="build the FMUs (and the SSP system) with pythonfmu",
-                       description="Build the FMUs reproducibly and check each with fmpy validate.")
+    r = sub.add_parser("run", help="run a scenario: results CSV, summary JSON, figures",
+                       description="Run a scenario end to end and print its summary.", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    _scenario_args(r)
+    r.add_argument("--mode", help="controller mode (fuzzy_smc, smc_sign, smc_sat, point)")
+    r.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    r.set_defaults(func=_cmd_run)
+
+    c = sub.add_parser("compare", help="run one scenario under several controller modes and compare",
+                       description="Run the scenario once per controller mode; write a table and a figure.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _scenario_args(c)
+    c.add_argument("--modes", nargs="+", default=list(COMPARE_MODES), help=f"modes (default: {COMPARE_MODES})")
+    c.set_defaults(func=_cmd_compare)
+
+    v = sub.add_parser("validate", help="check FMUs, SSP systems and scenarios; exit code = number of problems",
+                       description="fmpy validate every FMU, and check the wiring of every .ssp and scenario.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    v.add_argument("paths", nargs="*", type=Path, help=".fmu, .ssp, .toml files or folders (default: fmus/)")
+    v.set_defaults(func=_cmd_validate)
+
+    b = sub.add_parser("build", help="build the FMUs and the paper's SSP with pythonfmu",
+                       description="Build the FMUs reproducibly, check each with fmpy validate, write the SSP.")
     b.add_argument("-d", "--dest", type=Path, default=Path("fmus"), help="output folder (default: ./fmus)")
     b.add_argument("--only", nargs="+", choices=sorted(FMUS), metavar="FMU",
-                   help=f"build only these FMUs ({', '.join(sorted(FMUS))})")
+                   help=f"build only these FMUs ({', '.join(sorted(FMUS))}); the SSP is not rewritten")
     b.set_defaults(func=_cmd_build)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    return int(args.func(args))
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args))
+    except ProblemsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,62 @@
+"""``auv-cosim compare``: one scenario under several controller modes, a metrics table and a figure."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .results import write_json
+from .run import RunResult, run_scenario
+from .scenario import Scenario
+
+#: (metric key, column title, scale, format)
+TABLE = (
+    ("time_to_enter", "time to enter [s]", 1.0, "{:.2f}"),
+    ("fraction_within_tolerance", "within kappa_r + 1 cm after entry [%]", 100.0, "{:.1f}"),
+    ("fraction_strictly_inside", "strictly inside after entry [%]", 100.0, "{:.1f}"),
+    ("max_attitude_error_after_entry", "max attitude error after entry [rad]", 1.0, "{:.3g}"),
+    ("control_energy", "control energy [N^2 s]", 1.0, "{:.4g}"),
+    ("chattering_index", "chattering index [N/s]", 1.0, "{:.4g}"),
+)
+
+
+@dataclass
+class Comparison:
+    runs: dict[str, RunResult]
+    markdown: str
+    markdown_path: Path
+    json_path: Path
+    figure: Path
+
+
+def markdown_table(metrics: dict[str, dict]) -> str:
+    head = "| mode | " + " | ".join(title for _, title, _, _ in TABLE) + " |"
+    rule = "|---|" + "---|" * len(TABLE)
+    rows = []
+    for mode, m in metrics.items():
+        cells = []
+        for key, _, scale, fmt in TABLE:
+            v = m.get(key)
+            cells.append("never" if v is None else fmt.format(v * scale))
+        rows.append(f"| `{mode}` | " + " | ".join(cells) + " |")
+    return "\n".join([head, rule, *rows])
+
+
+def compare_modes(scenario: Scenario, modes: list[str], output_dir: str | Path | None = None) -> Comparison:
+    """Run ``scenario`` once per controller mode into ``<output>/<mode>/``; write the table and figure."""
+    from .figures import comparison_figure
+
+    out = Path(output_dir) if output_dir is not None else scenario.output_dir.parent / f"{scenario.name}_compare"
+    runs = {}
+    for mode in modes:
+        s = scenario.with_changes(parameters={"controller.mode": mode})
+        runs[mode] = run_scenario(s, output_dir=out / mode, figures=False)
+    metrics = {mode: r.metrics for mode, r in runs.items()}
+    table = markdown_table(metrics)
+    md_path = out / "comparison.md"
+    md_path.parent.mkdir(parents=True, exist_ok=True)
+    md_path.write_text(table + "\n", encoding="utf-8")
+    json_path = write_json(out / "comparison.json", {"scenario": scenario.name, "metrics": metrics,
+                                                     "wall_time_s": {m: r.report.wall_time for m, r in runs.items()}})
+    kappa = next((m.get("kappa_r") for m in metrics.values() if m.get("kappa_r")), 0.2)
+    figure = comparison_figure({m: r.csv for m, r in runs.items()}, metrics, kappa, out / "comparison.png")
+    return Comparison(runs, table, md_path, json_path, figure)

@@ -1,0 +1,51 @@
+"""Typed errors of the orchestrator. Each says what was expected and what arrived."""
+from __future__ import annotations
+
+
+class ProblemsError(ValueError):
+    """Several problems found while checking one thing, reported together (one line each)."""
+
+    what = "problems"
+
+    def __init__(self, problems: list[str] | str, source: str | None = None):
+        if isinstance(problems, str):
+            problems = [problems]
+        self.problems = list(problems)
+        self.source = source
+        head = f"{source}: " if source else ""
+        if len(self.problems) == 1:
+            super().__init__(head + self.problems[0])
+        else:
+            body = "\n".join(f"  - {p}" for p in self.problems)
+            super().__init__(f"{head}{len(self.problems)} {self.what}:\n{body}")
+
+
+class ScenarioError(ProblemsError):
+    """A scenario file is invalid (unknown keys, wrong types, events off the time grid, ...)."""
+
+    what = "problems in the scenario"
+
+
+class WiringError(ProblemsError):
+    """The system's components, connections or parameter overrides do not fit the FMUs."""
+
+    what = "wiring problems"
+
+
+class SystemFileError(ProblemsError):
+    """An SSP file cannot be read or written."""
+
+    what = "problems in the system file"
+
+
+class StepError(RuntimeError):
+    """An FMU failed during the run: it names the instance, the simulated time and the FMI status."""
+
+    def __init__(self, instance: str, time: float, status: str, function: str, messages: list[str] | None = None):
+        self.instance = instance
+        self.time = time
+        self.status = status
+        self.function = function
+        self.messages = list(messages or [])
+        detail = ("; FMU said: " + " | ".join(self.messages)) if self.messages else ""
+        super().__init__(f"{instance}: {function} returned {status} at t = {time:.6g} s{detail}")

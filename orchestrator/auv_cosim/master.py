@@ -1,0 +1,421 @@
+"""Fixed-step co-simulation master over fmpy's FMI 2.0 co-simulation bindings.
+
+Time is an integer step count: ``t_k = t0 + k h``, never accumulated. Each FMU steps every ``m`` base
+steps (``m`` an integer, default 1) with a communication step ``m h``; its inputs are held between its steps.
+
+**Jacobi** (default). At ``t_k`` every FMU that is due receives inputs computed from the outputs all FMUs
+had at ``t_k``, then all of them step to ``t_k + m h``. The steps are independent of the order, and every
+signal crosses a connection with a delay of one communication step: the controller computes ``tau`` from
+the plant's pose at ``t_k`` while the plant integrates over ``[t_k, t_k+1]`` with the ``tau`` the controller
+produced from the pose at ``t_k-1``.
+
+**Gauss-Seidel**. The FMUs step one after another in the given order, and each one's inputs are set just
+before its step from the latest outputs, including those of FMUs that already stepped to ``t_k+1``. With the
+order plant, current, controller the controller samples the plant's pose at ``t_k+1`` and its force acts on
+the plant from ``t_k+1`` on: the feedback loop loses its one step of delay, while the plant still integrates
+``[t_k, t_k+1]`` with the current and the force of ``t_k``.
+
+**Initialization**. After the start values are set and every FMU entered initialization mode, the FMUs
+leave it one at a time in the system's component order, each after its inputs were set from the outputs
+known at that moment. With the paper's system (current, plant, controller) the plant starts with the
+current's value at t0, and the controller with the plant's initial pose.
+
+Value references are read and written in one batch per FMU and type, through preallocated ctypes arrays.
+FMI status: ``Warning`` is logged and the run goes on; ``Discard``, ``Error`` and ``Fatal`` stop the run with a
+:class:`StepError` naming the FMU, the time, the status and the FMU's own messages. Everything recorded up
+to that point is already on disk. Ctrl-C stops the run at the end of the current step.
+"""
+from __future__ import annotations
+
+import ctypes
+import logging
+import math
+import signal
+import threading
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from fmpy import extract
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
+
+from .errors import StepError, WiringError
+from .fmi import STATUS_NAMES, forget_instance, make_callbacks
+from .scenario import Event
+from .system import Endpoint, Value
+from .wiring import ComponentInfo, Wiring, coerce, type_problem
+
+log = logging.getLogger("auv_cosim.master")
+
+_CTYPES = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
+#: FMI types a connection or a recorded output may have (Strings are parameters only).
+SIGNAL_TYPES = ("Real", "Integer", "Boolean")
+
+
+@dataclass
+class RunSettings:
+    """How the master steps the system."""
+
+    stop_time: float
+    step_size: float
+    algorithm: str = "jacobi"
+    order: Sequence[str] | None = None
+    step_multiples: dict[str, int] = field(default_factory=dict)
+    events: Sequence[Event] = ()
+    output_every: int = 1
+    start_time: float = 0.0
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.stop_time / self.step_size)
+
+
+@dataclass
+class RunReport:
+    """What happened: ``status`` is ``completed``, ``failed`` or ``interrupted``."""
+
+    status: str
+    steps: int
+    time: float
+    wall_time: float
+    rows: int
+    error: str | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time per wall-clock time (> 1: faster than real time)."""
+        return self.time / self.wall_time if self.wall_time > 0 else math.inf
+
+
+class _Batch:
+    """Value references of one FMU and one type, with preallocated ctypes arrays for one-call get/set."""
+
+    def __init__(self, fmu: FMU2Slave, kind: str, vrs: Sequence[int]):
+        n = len(vrs)
+        self.kind = kind
+        self.n = n
+        self.vr = (fmi2ValueReference * n)(*vrs)
+        self.buf = (_CTYPES[kind] * n)()
+        self._get = getattr(fmu, f"fmi2Get{kind}")
+        self._set = getattr(fmu, f"fmi2Set{kind}")
+        self._component = fmu.component
+        self.bool = kind == "Boolean"
+
+    def read(self) -> list:
+        self._get(self._component, self.vr, self.n, self.buf)
+        return [int(v != 0) for v in self.buf] if self.bool else self.buf[:]
+
+    def write(self, values: Sequence) -> None:
+        self.buf[:] = values
+        self._set(self._component, self.vr, self.n, self.buf)
+
+
+class Instance:
+    """One instantiated FMU with its batches of inputs and outputs."""
+
+    def __init__(self, info: ComponentInfo, multiple: int, log_sink: Callable[[str, int, str], None]):
+        self.name = info.name
+        self.info = info
+        self.multiple = multiple
+        self.messages: list[tuple[int, str]] = []
+        self._sink = log_sink
+        self.callbacks = make_callbacks(info.name, self._on_log)
+        md = info.md
+        self.unzipdir = extract(str(info.fmu))
+        self.fmu = FMU2Slave(
+            guid=md.guid, unzipDirectory=self.unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=info.name,
+        )
+        self.instantiated = False
+        self.initialized = False
+        #: outputs by type: (names, batch, current values list updated in place)
+        self.outputs: dict[str, tuple[list[str], _Batch | None, list]] = {}
+        #: inputs by type: (batch, [(values list of the source, index), ...])
+        self.inputs: dict[str, tuple[_Batch, list[tuple[list, int]]]] = {}
+
+    def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
+        self.messages.append((status, message))
+        if len(self.messages) > 200:
+            del self.messages[:100]
+        self._sink(self.name, status, message)
+
+    def recent_errors(self) -> list[str]:
+        errors = [m for s, m in self.messages if s >= 2]
+        return errors[-3:] if errors else [m for _, m in self.messages[-2:]]
+
+    def instantiate(self) -> None:
+        self.fmu.instantiate(visible=False, callbacks=self.callbacks, loggingOn=True)
+        self.instantiated = True
+        for kind in SIGNAL_TYPES:
+            names = [v.name for v in self.info.md.modelVariables if v.causality == "output" and v.type == kind]
+            vrs = [self.info.variables[n].valueReference for n in names]
+            self.outputs[kind] = (names, _Batch(self.fmu, kind, vrs) if names else None, [0] * len(names))
+
+    def read_outputs(self) -> None:
+        for _, batch, values in self.outputs.values():
+            if batch is not None:
+                values[:] = batch.read()
+
+    def set_inputs(self) -> None:
+        for batch, sources in self.inputs.values():
+            batch.write([src[i] for src, i in sources])
+
+    def set_value(self, variable: str, value: Value) -> None:
+        var = self.info.variables[variable]
+        vr = [var.valueReference]
+        kind = "Integer" if var.type == "Enumeration" else var.type
+        {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
+         "String": self.fmu.setString}[kind](vr, [value])
+
+    def free(self) -> None:
+        if self.instantiated:
+            try:
+                if self.initialized:
+                    self.fmu.terminate()
+            except FMICallException:
+                pass
+            try:
+                self.fmu.freeInstance()
+            except FMICallException:
+                pass
+            self.instantiated = False
+            forget_instance(self.name)
+
+
+class Master:
+    """Run a checked :class:`Wiring` with fixed steps; stream rows to ``sink(row)``.
+
+    ``sink`` receives ``[t, *values]`` for :attr:`columns` at ``t0`` and after every ``output_every``-th base
+    step. Call :meth:`run` once.
+    """
+
+    def __init__(self, wiring: Wiring, settings: RunSettings, sink: Callable[[list], None] | None = None,
+                 progress: Callable[[int, int], None] | None = None):
+        self.wiring = wiring
+        self.settings = settings
+        self.sink = sink or (lambda row: None)
+        self.progress = progress
+        self.warnings: list[str] = []
+        self._check_settings()
+        names = [c.name for c in wiring.components]
+        order = list(settings.order) if settings.order else names
+        self.order = order
+        self._system_order = names
+        infos = {c.name: c for c in wiring.components}
+        self.instances = [
+            Instance(infos[n], settings.step_multiples.get(n, 1), self._fmu_log) for n in order
+        ]
+        self.by_name = {i.name: i for i in self.instances}
+        self.columns: list[str] = []
+        self._interrupted = False
+
+    # ----------------------------------------------------------------------------------------------------------
+
+    def _check_settings(self) -> None:
+        s = self.settings
+        problems = []
+        names = [c.name for c in self.wiring.components]
+        if s.algorithm not in ("jacobi", "gauss_seidel"):
+            problems.append(f"algorithm must be 'jacobi' or 'gauss_seidel', got {s.algorithm!r}")
+        if not (s.step_size > 0 and math.isfinite(s.step_size)):
+            problems.append(f"step size must be a finite number > 0 s, got {s.step_size!r}")
+        elif abs(s.n_steps * s.step_size - s.stop_time) > 1e-9 * max(1.0, s.stop_time):
+            problems.append(f"stop time {s.stop_time} s is not an integer multiple of the step {s.step_size} s")
+        if s.order:
+            if sorted(s.order) != sorted(names):
+                problems.append(f"order must list every component once: got {list(s.order)}, components {names}")
+        for comp, m in s.step_multiples.items():
+            if comp not in names:
+                problems.append(f"step multiple for unknown component {comp!r} (components: {names})")
+            elif not (isinstance(m, int) and m >= 1):
+                problems.append(f"step multiple of {comp!r} must be an integer >= 1, got {m!r}")
+            elif s.step_size > 0 and s.n_steps % m:
+                problems.append(f"{comp}: {s.n_steps} base steps are not a whole number of steps of {m}")
+        for ev in s.events:
+            for key, value in ev.values.items():
+                try:
+                    ep = Endpoint.parse(key)
+                except ValueError as exc:
+                    problems.append(f"event at t = {ev.time} s: {exc}")
+                    continue
+                comp = next((c for c in self.wiring.components if c.name == ep.component), None)
+                var = comp.variables.get(ep.variable) if comp else None
+                if var is None:
+                    problems.append(f"event at t = {ev.time} s: unknown variable {key!r}")
+                elif (problem := type_problem(var, value)) is not None:
+                    problems.append(f"event at t = {ev.time} s: {problem}")
+        if problems:
+            raise WiringError(problems, source="run settings")
+
+    def _fmu_log(self, instance: str, status: int, message: str) -> None:
+        level = logging.INFO if status == 0 else logging.WARNING if status == 1 else logging.ERROR
+        log.log(level, "%s [%s] %s", instance, STATUS_NAMES[status] if status < 6 else status, message)
+
+    def _fail(self, inst: Instance, t: float, function: str, exc: FMICallException) -> StepError:
+        status = STATUS_NAMES[exc.status] if 0 <= exc.status < 6 else str(exc.status)
+        return StepError(inst.name, t, status, function, inst.recent_errors())
+
+    # ----------------------------------------------------------------------------------------------------------
+
+    def _connect(self) -> None:
+        """Resolve every connection to (source values list, index) -> destination batch."""
+        grouped: dict[tuple[str, str], list[tuple[int, list, int]]] = {}
+        for conn in self.wiring.connections:
+            src = self.by_name[conn.start.component]
+            dst_var = self.wiring.variable(conn.end)
+            kind = "Integer" if dst_var.type == "Enumeration" else dst_var.type
+            names, _, values = src.outputs[kind]
+            grouped.setdefault((conn.end.component, kind), []).append(
+                (dst_var.valueReference, values, names.index(conn.start.variable)))
+        for (comp, kind), entries in grouped.items():
+            inst = self.by_name[comp]
+            inst.inputs[kind] = (_Batch(inst.fmu, kind, [vr for vr, _, _ in entries]),
+                                 [(values, idx) for _, values, idx in entries])
+
+    def _row_layout(self) -> list[list]:
+        self.columns = []
+        parts = []
+        for inst in self.instances:
+            for kind in SIGNAL_TYPES:
+                names, _, values = inst.outputs[kind]
+                self.columns += [f"{inst.name}.{n}" for n in names]
+                if names:
+                    parts.append(values)
+        return parts
+
+    def setup(self) -> None:
+        """Instantiate, set start values and initialize every FMU (see the module docstring for the order)."""
+        s = self.settings
+        t0 = s.start_time
+        for inst in self.instances:
+            try:
+                inst.instantiate()
+            except Exception as exc:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
+                raise StepError(inst.name, t0, "instantiation failed", "fmi2Instantiate",
+                                inst.recent_errors() or [str(exc)]) from None
+        self._connect()
+        for inst in self.instances:
+            fn = "fmi2SetupExperiment"
+            try:
+                inst.fmu.setupExperiment(startTime=t0, stopTime=s.stop_time)
+                fn = "fmi2Set*"
+                for variable, value in self.wiring.start_values.get(inst.name, {}).items():
+                    inst.set_value(variable, value)
+                fn = "fmi2EnterInitializationMode"
+                inst.fmu.enterInitializationMode()
+            except FMICallException as exc:
+                raise self._fail(inst, t0, fn, exc) from None
+        for inst in sorted(self.instances, key=lambda i: self._system_order.index(i.name)):
+            try:
+                inst.set_inputs()
+                inst.fmu.exitInitializationMode()
+                inst.initialized = True
+                inst.read_outputs()
+            except FMICallException as exc:
+                raise self._fail(inst, t0, "fmi2ExitInitializationMode", exc) from None
+
+    def _apply(self, event: Event) -> None:
+        for key, value in event.values.items():
+            ep = Endpoint.parse(key)
+            inst = self.by_name[ep.component]
+            var = inst.info.variables[ep.variable]
+            try:
+                inst.set_value(ep.variable, coerce(var, value))
+            except FMICallException as exc:
+                raise self._fail(inst, event.time, f"setting {key} by an event", exc) from None
+            log.info("t = %g s: %s = %r", event.time, key, value)
+
+    def run(self) -> RunReport:
+        """Set up, step to the stop time, free the FMUs. Raises :class:`StepError` after the rows up to the
+        failure were handed to the sink."""
+        s = self.settings
+        h, t0, n = s.step_size, s.start_time, s.n_steps
+        wall0 = _time.perf_counter()
+        k = 0
+        rows = 0
+        status, error = "completed", None
+        previous = self._install_interrupt()
+        try:
+            self.setup()
+            parts = self._row_layout()
+            self.sink([t0, *[v for p in parts for v in p]])
+            rows += 1
+            events = {}
+            for ev in s.events:
+                events.setdefault(ev.step, []).append(ev)
+            jacobi = s.algorithm == "jacobi"
+            instances = self.instances
+            every = s.output_every
+            report_every = max(1, n // 200)
+            sink = self.sink
+            for k in range(n):
+                t = t0 + k * h
+                for ev in events.get(k, ()):
+                    self._apply(ev)
+                due = [i for i in instances if k % i.multiple == 0]
+                if jacobi:
+                    for inst in due:
+                        inst.set_inputs()
+                    for inst in due:
+                        self._step(inst, t, inst.multiple * h)
+                    for inst in due:
+                        inst.read_outputs()
+                else:
+                    for inst in due:
+                        inst.set_inputs()
+                        self._step(inst, t, inst.multiple * h)
+                        inst.read_outputs()
+                if (k + 1) % every == 0:
+                    row = [t0 + (k + 1) * h]
+                    for p in parts:
+                        row += p
+                    sink(row)
+                    rows += 1
+                if self.progress is not None and (k + 1) % report_every == 0:
+                    self.progress(k + 1, n)
+                if self._interrupted:
+                    status = "interrupted"
+                    k += 1
+                    break
+            else:
+                k = n
+        except StepError as exc:
+            status, error = "failed", str(exc)
+            raise
+        except FMICallException as exc:  # a get/set outside _step
+            status, error = "failed", str(exc)
+            raise
+        finally:
+            self._restore_interrupt(previous)
+            for inst in self.instances:
+                inst.free()
+            self.report = RunReport(status, k, k * h, _time.perf_counter() - wall0, rows, error, self.warnings)
+        return self.report
+
+    def _step(self, inst: Instance, t: float, h: float) -> None:
+        try:
+            status = inst.fmu.fmi2DoStep(inst.fmu.component, t, h, 1)
+        except FMICallException as exc:
+            raise self._fail(inst, t, "fmi2DoStep", exc) from None
+        if status == 1:
+            msg = f"{inst.name}: fmi2DoStep returned Warning at t = {t:.6g} s: " + " | ".join(inst.recent_errors())
+            self.warnings.append(msg)
+            log.warning(msg)
+
+    # ----------------------------------------------------------------------------------------------------------
+
+    def _install_interrupt(self) -> Any:
+        if threading.current_thread() is not threading.main_thread():
+            return None
+
+        def handler(signum: int, frame: Any) -> None:  # noqa: ARG001
+            self._interrupted = True
+
+        return signal.signal(signal.SIGINT, handler)
+
+    def _restore_interrupt(self, previous: Any) -> None:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)

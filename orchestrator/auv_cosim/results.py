@@ -1,0 +1,105 @@
+"""Results on disk: a CSV streamed row by row in fmpy's format, and a summary JSON.
+
+The CSV has ``time`` first, then ``instance.variable`` columns, quoted names in the header, one row per
+recorded step, floats in their shortest exact form (``repr``), booleans as 0/1 (the FMI cross-check rules),
+so ``fmpy.util.read_csv`` reads it back exactly. Each row is handed to the operating system as soon as it is
+written, so a crash or Ctrl-C leaves every completed step on disk.
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+class CsvStream:
+    """Write a CSV row by row; use as a context manager, or call :meth:`close`."""
+
+    def __init__(self, path: str | Path, columns: Sequence[str]):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.columns = ["time", *columns]
+        self.rows = 0
+        self._file = open(self.path, "w", encoding="utf-8", newline="\n")
+        self._file.write(",".join(f'"{c}"' for c in self.columns) + "\n")
+        self._file.flush()
+
+    def write(self, row: Sequence[float]) -> None:
+        """One row: the time, then one value per column (floats, ints or bools)."""
+        self._file.write(",".join(map(repr, row)) + "\n")
+        self._file.flush()
+        self.rows += 1
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.flush()
+            self._file.close()
+
+    def __enter__(self) -> CsvStream:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def read_results(path: str | Path, columns: Sequence[str] | None = None) -> np.ndarray:
+    """Read a results CSV into a structured array (``time`` first); only ``columns`` if given.
+
+    A last line cut short by a crash is ignored, so a killed run's file reads back to its last whole row.
+    """
+    path = Path(path)
+    with open(path, encoding="utf-8") as f:
+        header = [h.strip('"') for h in f.readline().rstrip("\n").split(",")]
+        wanted = header if columns is None else ["time", *[c for c in columns if c != "time"]]
+        missing = [c for c in wanted if c not in header]
+        if missing:
+            raise KeyError(f"{path.name} has no columns {missing}; it has {len(header)} columns")
+        idx = [header.index(c) for c in wanted]
+        rows = []
+        for line in f:
+            if not line.endswith("\n"):
+                break  # a partial last line
+            fields = line.rstrip("\n").split(",")
+            if len(fields) != len(header):
+                break
+            rows.append(tuple(_number(fields[i]) for i in idx))
+    return np.array(rows, dtype=[(c, np.float64) for c in wanted]) if rows else np.zeros(
+        0, dtype=[(c, np.float64) for c in wanted])
+
+
+def _number(text: str) -> float:
+    if text == "True":
+        return 1.0
+    if text == "False":
+        return 0.0
+    return float(text)
+
+
+def write_json(path: str | Path, data: dict[str, Any]) -> Path:
+    """Write ``data`` as indented JSON (non-finite floats become null: JSON has no NaN)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    part = path.with_suffix(path.suffix + ".part")
+    part.write_text(json.dumps(_clean(data), indent=2) + "\n", encoding="utf-8")
+    part.replace(path)
+    return path
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value

@@ -1,0 +1,205 @@
+"""Run a scenario end to end: load the SSP, check the wiring, step the master, write results and metrics.
+
+Outputs, in the scenario's output folder:
+
+* ``results.csv``  every recorded step, streamed (fmpy's CSV format);
+* ``summary.json`` run status, settings, wall time, real-time factor and the region-tracking metrics
+  (written even when the run fails or is interrupted, with what was computed);
+* ``figures/``     the paper's figures (:mod:`.figures`), when asked for.
+"""
+from __future__ import annotations
+
+import logging
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .errors import StepError
+from .master import Master, RunReport, RunSettings
+from .results import CsvStream, read_results, write_json
+from .scenario import Scenario
+from .ssp import read_ssp
+from .wiring import Wiring, check_system, load_components
+
+log = logging.getLogger("auv_cosim.run")
+
+_V = [f"[{i}]" for i in range(1, 7)]
+#: The recorded signals the region-tracking metrics read.
+METRIC_COLUMNS = (
+    [f"plant.eta{i}" for i in _V] + [f"controller.eta_d{i}" for i in _V]
+    + [f"plant.tau_applied{i}" for i in _V] + [f"plant.nu{i}" for i in _V]
+)
+
+
+@dataclass
+class RunResult:
+    """Where the results are, what happened and what was measured."""
+
+    scenario: Scenario
+    report: RunReport
+    csv: Path
+    summary: Path
+    metrics: dict[str, Any] = field(default_factory=dict)
+    figures: list[Path] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.report.status == "completed"
+
+
+def prepare(scenario: Scenario, workdir: Path) -> Wiring:
+    """Read the scenario's system and check it, with the scenario's overrides and events."""
+    spec, fmus = read_ssp(scenario.system, extract_to=workdir)
+    components = load_components(spec, fmus)
+    targets = [key for ev in scenario.events for key in ev.values]
+    return check_system(spec, components, overrides=scenario.parameters,
+                        allow_unconnected=scenario.allow_unconnected, run_time_targets=targets)
+
+
+def settings_of(scenario: Scenario) -> RunSettings:
+    return RunSettings(
+        stop_time=scenario.stop_time, step_size=scenario.step_size, algorithm=scenario.algorithm,
+        order=scenario.order, step_multiples=dict(scenario.step_multiples), events=scenario.events,
+        output_every=scenario.output_every,
+    )
+
+
+def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figures: bool = False,
+                 progress: bool | None = None) -> RunResult:
+    """Run ``scenario``; return the :class:`RunResult`. A failing FMU raises :class:`StepError` after the
+    results so far and the summary (status ``failed``) are on disk; ``err.result`` holds the RunResult."""
+    out = Path(output_dir) if output_dir is not None else scenario.output_dir
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, summary_path = out / "results.csv", out / "summary.json"
+    workdir = Path(tempfile.mkdtemp(prefix="auvcosim_run_"))
+    try:
+        wiring = prepare(scenario, workdir)
+        settings = settings_of(scenario)
+        show = scenario.progress if progress is None else progress
+        bar = _progress_bar(settings.n_steps, scenario.name) if show else None
+        master = Master(wiring, settings, progress=bar.update_to if bar else None)
+        failure: StepError | None = None
+        stream = None
+        try:
+            stream = _LazyCsv(csv_path, master)
+            master.sink = stream.write
+            try:
+                master.run()
+            except StepError as exc:
+                failure = exc
+        finally:
+            if stream is not None:
+                stream.close()
+            if bar is not None:
+                bar.close()
+        report = master.report
+        result = RunResult(scenario, report, csv_path, summary_path)
+        result.metrics = _metrics(csv_path, wiring) if report.rows > 1 else {}
+        write_json(summary_path, summary_of(result, wiring))
+        if figures and report.rows > 1:
+            from .figures import scenario_figures
+
+            result.figures = scenario_figures(csv_path, out / "figures", kappa_r=_kappa_r(wiring))
+        if failure is not None:
+            failure.result = result
+            raise failure
+        return result
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+
+
+class _LazyCsv:
+    """Opens the CSV at the first row, when the master knows its columns."""
+
+    def __init__(self, path: Path, master: Master):
+        self.path, self.master, self.stream = path, master, None
+
+    def write(self, row: list) -> None:
+        if self.stream is None:
+            self.stream = CsvStream(self.path, self.master.columns)
+        self.stream.write(row)
+
+    def close(self) -> None:
+        if self.stream is not None:
+            self.stream.close()
+
+
+def _kappa_r(wiring: Wiring) -> float | None:
+    try:
+        comp = wiring.component("controller")
+    except StopIteration:
+        return None
+    value = wiring.start_values.get("controller", {}).get("kappa_r")
+    if value is None and "kappa_r" in comp.variables:
+        value = float(comp.variables["kappa_r"].start)
+    return value
+
+
+def _metrics(csv_path: Path, wiring: Wiring) -> dict[str, Any]:
+    """The region-tracking metrics, when the system has the paper's signals (else an empty dict)."""
+    from . import metrics
+
+    kappa_r = _kappa_r(wiring)
+    if kappa_r is None:
+        return {}
+    try:
+        data = read_results(csv_path, METRIC_COLUMNS)
+    except KeyError as exc:
+        log.info("no region-tracking metrics: %s", exc)
+        return {}
+    return metrics.summarize(data, kappa_r=kappa_r)
+
+
+def summary_of(result: RunResult, wiring: Wiring) -> dict[str, Any]:
+    s, r = result.scenario, result.report
+    return {
+        "scenario": s.name,
+        "description": s.description,
+        "system": str(s.system),
+        "status": r.status,
+        "error": r.error,
+        "steps_completed": r.steps,
+        "simulated_time_s": r.time,
+        "rows_recorded": r.rows,
+        "wall_time_s": r.wall_time,
+        "real_time_factor": r.real_time_factor,
+        "warnings": r.warnings,
+        "settings": {
+            "stop_time_s": s.stop_time, "step_size_s": s.step_size, "algorithm": s.algorithm,
+            "order": list(s.order) if s.order else [c.name for c in wiring.components],
+            "step_multiples": s.step_multiples, "output_every": s.output_every,
+            "parameters": s.parameters,
+            "events": [{"time": e.time, "set": e.values} for e in s.events],
+        },
+        "metrics": result.metrics,
+        "results_csv": str(result.csv),
+        "auv_cosim_version": __version__,
+    }
+
+
+class _Bar:
+    def __init__(self, total: int, name: str):
+        from tqdm import tqdm
+
+        # shown only for runs longer than about two seconds (tqdm's delay)
+        self._bar = tqdm(total=total, desc=name, unit="step", delay=2.0, file=sys.stderr, leave=False,
+                         mininterval=0.5)
+        self._n = 0
+
+    def update_to(self, n: int, total: int) -> None:
+        self._bar.update(n - self._n)
+        self._n = n
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def _progress_bar(total: int, name: str) -> _Bar | None:
+    try:
+        return _Bar(total, name)
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return None

@@ -1,0 +1,253 @@
+"""Read and write a system as SSP 1.0: ``SystemStructure.ssd``, the FMUs under ``resources/``, and the
+parameter values in ``resources/<system>.ssv``.
+
+The SSD lists, per component, a connector for every input and output of its FMU and for every parameter the
+SSV sets, each with its type and unit; the SSD's ``Units`` section repeats the FMUs' unit definitions. The
+parameter values are bound once at system level (names ``component.variable``), which is the form that
+``fmpy.ssp.simulate_ssp(parameter_set=...)`` and libcosim read. Written files are checked against the SSP 1.0
+schemas fmpy ships, and the zip is reproducible (sorted entries, fixed timestamp).
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from fmpy import read_model_description
+
+from .errors import SystemFileError
+from .system import Component, Connection, Endpoint, SystemSpec, Value
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+_ZIP_DATE = (2020, 1, 1, 0, 0, 0)
+_BASE_UNIT_ATTRS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+def _literal(value: Value, kind: str) -> str:
+    if kind == "Boolean":
+        return "true" if value else "false"
+    if kind == "Real":
+        return repr(float(value))
+    return str(value)
+
+
+def write_ssp(spec: SystemSpec, fmus: dict[str, Path], path: str | Path) -> Path:
+    """Write ``spec`` as an SSP file; ``fmus`` maps each component's ``source`` to the FMU file to pack."""
+    path = Path(path)
+    problems = []
+    descriptions = {}
+    for comp in spec.components:
+        fmu = fmus.get(comp.source)
+        if fmu is None or not Path(fmu).is_file():
+            problems.append(f"component {comp.name!r}: no FMU file for {comp.source!r} (got {fmu!r})")
+            continue
+        descriptions[comp.name] = read_model_description(str(fmu))
+    if problems:
+        raise SystemFileError(problems, source=str(path))
+
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), {"version": "1.0", "name": spec.name})
+    system = ET.SubElement(root, _q("ssd", "System"), {"name": spec.name, "description": spec.description})
+    ssv_name = f"resources/{spec.name}.ssv"
+    bindings = ET.SubElement(system, _q("ssd", "ParameterBindings"))
+    ET.SubElement(bindings, _q("ssd", "ParameterBinding"), {"source": ssv_name})
+    elements = ET.SubElement(system, _q("ssd", "Elements"))
+    units_used: dict[str, object] = {}
+    kinds: dict[str, str] = {}
+    for comp in spec.components:
+        md = descriptions[comp.name]
+        element = ET.SubElement(elements, _q("ssd", "Component"),
+                                {"name": comp.name, "source": comp.source, "type": FMU_TYPE})
+        connectors = ET.SubElement(element, _q("ssd", "Connectors"))
+        for v in md.modelVariables:
+            key = f"{comp.name}.{v.name}"
+            kinds[key] = v.type
+            if v.causality not in ("input", "output") and key not in spec.parameters:
+                continue
+            connector = ET.SubElement(connectors, _q("ssd", "Connector"), {"name": v.name, "kind": v.causality})
+            attrib = {}
+            if v.type == "Real" and v.unit:
+                attrib["unit"] = v.unit
+                units_used[v.unit] = next((u for u in md.unitDefinitions if u.name == v.unit), None)
+            ET.SubElement(connector, _q("ssc", v.type if v.type != "Enumeration" else "Integer"), attrib)
+    if spec.connections:
+        connections = ET.SubElement(system, _q("ssd", "Connections"))
+        for c in spec.connections:
+            ET.SubElement(connections, _q("ssd", "Connection"), {
+                "startElement": c.start.component, "startConnector": c.start.variable,
+                "endElement": c.end.component, "endConnector": c.end.variable,
+            })
+    if units_used:
+        units = ET.SubElement(root, _q("ssd", "Units"))
+        for name in sorted(units_used):
+            unit = ET.SubElement(units, _q("ssc", "Unit"), {"name": name})
+            base = getattr(units_used[name], "baseUnit", None)
+            attrib = {}
+            if base is not None:
+                for a in _BASE_UNIT_ATTRS:
+                    value = getattr(base, a, None)
+                    if value not in (None, 0) and not (a == "factor" and value == 1.0):
+                        attrib[a] = str(value)
+            ET.SubElement(unit, _q("ssc", "BaseUnit"), attrib)
+    experiment = {}
+    if spec.stop_time is not None:
+        experiment = {"startTime": "0.0", "stopTime": repr(float(spec.stop_time))}
+    ET.SubElement(root, _q("ssd", "DefaultExperiment"), experiment)
+
+    unknown = sorted(k for k in spec.parameters if k not in kinds)
+    if unknown:
+        raise SystemFileError([f"parameter {k!r} is not a variable of its component" for k in unknown], str(path))
+    pset = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": spec.name})
+    params = ET.SubElement(pset, _q("ssv", "Parameters"))
+    for key, value in spec.parameters.items():
+        kind = kinds[key]
+        p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": key})
+        ET.SubElement(p, _q("ssv", kind), {"value": _literal(value, kind)})
+
+    files = {
+        "SystemStructure.ssd": _xml_bytes(root),
+        ssv_name: _xml_bytes(pset),
+    }
+    for comp in spec.components:
+        files[comp.source] = Path(fmus[comp.source]).read_bytes()
+    _validate_xml(files["SystemStructure.ssd"], "SystemStructureDescription.xsd", path)
+    _validate_xml(files[ssv_name], "SystemStructureParameterValues.xsd", path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    part = path.with_suffix(path.suffix + ".part")
+    with zipfile.ZipFile(part, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, files[name])
+    part.replace(path)
+    return path
+
+
+def _xml_bytes(root: ET.Element) -> bytes:
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"
+
+
+def _validate_xml(data: bytes, schema: str, path: Path) -> None:
+    from fmpy.ssp.ssd import validate_tree
+    from lxml import etree
+
+    try:
+        validate_tree(etree.fromstring(data), schema)
+    except Exception as exc:  # fmpy raises a bare Exception listing the schema errors
+        raise SystemFileError(str(exc), source=str(path)) from exc
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Reading
+
+
+def read_ssp(path: str | Path, extract_to: str | Path | None = None) -> tuple[SystemSpec, dict[str, Path]]:
+    """Read an SSP file: the system, and the path of each component's FMU extracted to ``extract_to``
+    (a new temporary folder by default)."""
+    path = Path(path)
+    if not path.is_file():
+        raise SystemFileError(f"system file not found: {str(path)!r}")
+    try:
+        z = zipfile.ZipFile(path)
+    except zipfile.BadZipFile as exc:
+        raise SystemFileError(f"not an SSP (zip) file: {exc}", source=str(path)) from None
+    with z:
+        names = set(z.namelist())
+        if "SystemStructure.ssd" not in names:
+            raise SystemFileError("no SystemStructure.ssd in the archive", source=str(path))
+        ssd = z.read("SystemStructure.ssd")
+        _validate_xml(ssd, "SystemStructureDescription.xsd", path)
+        root = ET.fromstring(ssd)
+        system = root.find("ssd:System", NS)
+        components = []
+        problems = []
+        for c in system.findall("ssd:Elements/ssd:Component", NS):
+            source = c.get("source")
+            if source not in names:
+                problems.append(f"component {c.get('name')!r}: {source!r} is not in the archive")
+            components.append(Component(c.get("name"), source))
+        if system.findall("ssd:Elements/ssd:System", NS):
+            problems.append("nested systems are not supported; flatten the system")
+        connections = [
+            Connection(Endpoint(c.get("startElement"), c.get("startConnector")),
+                       Endpoint(c.get("endElement"), c.get("endConnector")))
+            for c in system.findall("ssd:Connections/ssd:Connection", NS)
+        ]
+        for c in connections:
+            if not c.start.component or not c.end.component:
+                problems.append(f"connection {c}: connections to the system's own connectors are not supported")
+        parameters: dict[str, Value] = {}
+        for b in system.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            source = b.get("source")
+            prefix = b.get("prefix") or ""
+            if source is None:
+                inline = b.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+                if inline is not None:
+                    parameters.update(_read_parameter_set(inline, prefix))
+                continue
+            if source not in names:
+                problems.append(f"parameter binding: {source!r} is not in the archive")
+                continue
+            data = z.read(source)
+            _validate_xml(data, "SystemStructureParameterValues.xsd", path)
+            parameters.update(_read_parameter_set(ET.fromstring(data), prefix))
+        if problems:
+            raise SystemFileError(problems, source=str(path))
+        out = Path(extract_to) if extract_to is not None else Path(tempfile.mkdtemp(prefix="auvcosim_ssp_"))
+        fmus = {}
+        for comp in components:
+            target = out / comp.source
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(z.read(comp.source))
+            fmus[comp.name] = target
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    stop = experiment.get("stopTime") if experiment is not None else None
+    spec = SystemSpec(
+        name=system.get("name"),
+        components=components,
+        connections=connections,
+        parameters=parameters,
+        description=system.get("description") or "",
+        stop_time=float(stop) if stop else None,
+    )
+    return spec, fmus
+
+
+def _read_parameter_set(pset: ET.Element, prefix: str) -> dict[str, Value]:
+    out: dict[str, Value] = {}
+    for p in pset.findall("ssv:Parameters/ssv:Parameter", NS):
+        name = prefix + p.get("name")
+        for kind in ("Real", "Integer", "Boolean", "String", "Enumeration"):
+            node = p.find(f"ssv:{kind}", NS)
+            if node is None:
+                continue
+            text = node.get("value")
+            if kind == "Real":
+                out[name] = float(text)
+            elif kind == "Integer":
+                out[name] = int(text)
+            elif kind == "Boolean":
+                out[name] = text.strip().lower() in ("true", "1")
+            else:
+                out[name] = text
+            break
+    return out
+
+
+def is_finite_number(value: Value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)

@@ -1,0 +1,68 @@
+"""``auv-cosim validate``: every problem in FMUs, SSP systems and scenarios, one line each."""
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+from .errors import ProblemsError
+
+
+def validate_paths(paths: list[Path]) -> list[str]:
+    """Problems of the given ``.fmu``, ``.ssp`` and scenario ``.toml`` files (folders: their files)."""
+    files: list[Path] = []
+    problems: list[str] = []
+    for p in paths:
+        if p.is_dir():
+            files += sorted(f for f in p.iterdir() if f.suffix in (".fmu", ".ssp", ".toml"))
+        elif p.is_file():
+            files.append(p)
+        else:
+            problems.append(f"{p}: no such file or folder")
+    for f in files:
+        problems += [f"{f}: {line}" for line in validate_file(f)]
+    return problems
+
+
+def validate_file(path: Path) -> list[str]:
+    if path.suffix == ".fmu":
+        from .build import validate_fmu
+
+        return validate_fmu(path)
+    if path.suffix == ".ssp":
+        return _validate_system(path)
+    if path.suffix == ".toml":
+        return _validate_scenario(path)
+    return [f"not an .fmu, .ssp or scenario .toml file"]
+
+
+def _validate_system(path: Path) -> list[str]:
+    from .ssp import read_ssp
+    from .wiring import check_system, load_components
+
+    tmp = Path(tempfile.mkdtemp(prefix="auvcosim_validate_"))
+    try:
+        spec, fmus = read_ssp(path, extract_to=tmp)
+        from .build import validate_fmu
+
+        problems = [f"{c.source}: {line}" for c in spec.components for line in validate_fmu(fmus[c.name])]
+        check_system(spec, load_components(spec, fmus))
+        return problems
+    except ProblemsError as exc:
+        return exc.problems
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _validate_scenario(path: Path) -> list[str]:
+    from .run import prepare
+    from .scenario import load_scenario
+
+    tmp = Path(tempfile.mkdtemp(prefix="auvcosim_validate_"))
+    try:
+        prepare(load_scenario(path), tmp)
+        return []
+    except ProblemsError as exc:
+        return exc.problems
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

@@ -1,0 +1,256 @@
+"""The co-simulation master: equivalence with the plain loop, failures, events, multi-rate, crash safety."""
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+
+from auv_cosim.errors import StepError, WiringError
+from auv_cosim.master import Master, RunSettings
+from auv_cosim.plain_loop import COLUMNS, run_plain_loop
+from auv_cosim.results import CsvStream, read_results
+from auv_cosim.run import run_scenario
+from auv_cosim.scenario import Event
+from auv_cosim.system import Component, Connection, Endpoint, SystemSpec
+from auv_cosim.wiring import check_system, load_components
+
+
+def compare_with_plain_loop(result_csv: Path, plain: np.ndarray) -> float:
+    got = read_results(result_csv)
+    assert len(got) == len(plain)
+    missing = [c for c in COLUMNS if c not in got.dtype.names]
+    assert missing == []
+    return max(float(np.max(np.abs(got[c] - plain[c]))) for c in COLUMNS)
+
+
+def test_paper_scenario_matches_the_plain_loop(paper_scenario):
+    result = run_scenario(paper_scenario(stop_time=20.0))
+    assert result.ok and result.report.steps == 2000
+    plain = run_plain_loop(stop_time=20.0)
+    assert compare_with_plain_loop(result.csv, plain) <= 1e-9
+
+
+def test_gauss_seidel_matches_the_plain_loop(paper_scenario):
+    scenario = paper_scenario(stop_time=10.0, algorithm="gauss_seidel", order=["plant", "current", "controller"])
+    result = run_scenario(scenario)
+    plain = run_plain_loop(stop_time=10.0, order="gauss_seidel")
+    assert compare_with_plain_loop(result.csv, plain) <= 1e-9
+    # and it really differs from Jacobi: the controller sees the pose one step earlier
+    jacobi = run_plain_loop(stop_time=10.0)
+    assert np.max(np.abs(plain["controller.tau[1]"] - jacobi["controller.tau[1]"])) > 1e-6
+
+
+def test_summary_and_metrics_are_written(paper_scenario):
+    import json
+
+    result = run_scenario(paper_scenario(stop_time=30.0))
+    summary = json.loads(result.summary.read_text())
+    assert summary["status"] == "completed" and summary["steps_completed"] == 3000
+    assert summary["simulated_time_s"] == pytest.approx(30.0)
+    assert summary["real_time_factor"] > 0 and summary["wall_time_s"] > 0
+    m = summary["metrics"]
+    for key in ("time_to_enter", "fraction_within_tolerance", "fraction_strictly_inside", "control_energy",
+                "chattering_index", "max_attitude_error_after_entry"):
+        assert key in m
+    assert m["kappa_r"] == 0.2
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# A small system over the SignalProbe test FMU
+
+
+def probe_system(probe_fmu, n=2):
+    comps = [Component(f"p{i}", "probe") for i in range(n)]
+    conns = [Connection(Endpoint(f"p{i}", "y"), Endpoint(f"p{(i + 1) % n}", "u")) for i in range(n)]
+    spec = SystemSpec("probes", comps, conns)
+    return spec, load_components(spec, {c.name: probe_fmu for c in comps})
+
+
+def run_probe(probe_fmu, tmp_path, settings, overrides=None, n=2, targets=()):
+    spec, comps = probe_system(probe_fmu, n)
+    wiring = check_system(spec, comps, overrides=overrides or {}, run_time_targets=targets)
+    csv = tmp_path / "probe.csv"
+    master = Master(wiring, settings)
+    stream = None
+
+    def sink(row):
+        nonlocal stream
+        if stream is None:
+            stream = CsvStream(csv, master.columns)
+        stream.write(row)
+
+    master.sink = sink
+    try:
+        report = master.run()
+    finally:
+        if stream is not None:
+            stream.close()
+    return report, csv, master
+
+
+def test_failing_fmu_stops_the_run_and_keeps_the_results(probe_fmu, tmp_path):
+    settings = RunSettings(stop_time=1.0, step_size=0.01)
+    with pytest.raises(StepError) as info:
+        run_probe(probe_fmu, tmp_path, settings, overrides={"p1.fail_at": 0.5})
+    err = info.value
+    assert err.instance == "p1" and err.status == "Discard" and err.time == pytest.approx(0.5)
+    assert "deliberate failure at t = 0.5" in str(err)
+    assert str(err).startswith("p1: fmi2DoStep returned Discard at t = 0.5 s")
+    rows = read_csv(tmp_path / "probe.csv")
+    assert len(rows) == 51 and rows["time"][-1] == pytest.approx(0.5)  # t0 and every completed step
+    assert rows["p0.count"][-1] == 50
+
+
+def test_fatal_fmu_is_reported_as_fatal(probe_fmu, tmp_path):
+    with pytest.raises(StepError) as info:
+        run_probe(probe_fmu, tmp_path, RunSettings(stop_time=0.2, step_size=0.01),
+                  overrides={"p0.fail_at": 0.1, "p0.fail_mode": "fatal"})
+    assert info.value.status == "Fatal" and info.value.instance == "p0"
+    assert "deliberate fatal failure" in str(info.value)
+
+
+def test_error_status_stops_the_run(probe_fmu, tmp_path, monkeypatch):
+    """pythonfmu cannot return fmi2Error; the master's handling of it is checked by making the real FMU's
+    doStep report Error at t = 0.3 s."""
+    from fmpy.fmi1 import FMICallException
+
+    from auv_cosim import master as master_module
+
+    original = master_module.Master._step
+
+    def step(self, inst, t, h):
+        if inst.name == "p1" and t >= 0.3 - 1e-12:
+            raise self._fail(inst, t, "fmi2DoStep", FMICallException("fmi2DoStep", 3))
+        original(self, inst, t, h)
+
+    monkeypatch.setattr(master_module.Master, "_step", step)
+    with pytest.raises(StepError, match=r"p1: fmi2DoStep returned Error at t = 0.3 s"):
+        run_probe(probe_fmu, tmp_path, RunSettings(stop_time=1.0, step_size=0.01))
+    assert len(read_csv(tmp_path / "probe.csv")) == 31
+
+
+def test_warning_is_logged_and_the_run_goes_on(probe_fmu, tmp_path, monkeypatch, caplog):
+    from auv_cosim import master as master_module
+
+    calls = {"n": 0}
+
+    def fake_do_step(self):
+        real = self.fmu.fmi2DoStep
+
+        def wrapped(component, t, h, flag):
+            calls["n"] += 1
+            real(component, t, h, flag)
+            return 1 if calls["n"] == 5 else 0
+
+        return wrapped
+
+    original_instantiate = master_module.Instance.instantiate
+
+    def instantiate(self):
+        original_instantiate(self)
+        self.fmu.fmi2DoStep = fake_do_step(self)
+
+    monkeypatch.setattr(master_module.Instance, "instantiate", instantiate)
+    with caplog.at_level("WARNING", logger="auv_cosim.master"):
+        report, _, _ = run_probe(probe_fmu, tmp_path, RunSettings(stop_time=0.1, step_size=0.01))
+    assert report.status == "completed" and report.steps == 10
+    assert len(report.warnings) == 1 and "returned Warning at t = 0.02 s" in report.warnings[0]
+
+
+def test_jacobi_delay_and_typed_outputs(probe_fmu, tmp_path):
+    # p0.y -> p1.u -> p1.y -> p0.u ; p0 starts with u = 1 through an override, gains 2 and 3
+    report, csv, master = run_probe(probe_fmu, tmp_path, RunSettings(stop_time=0.05, step_size=0.01),
+                                    overrides={"p0.gain": 2.0, "p1.gain": 3.0, "p0.u": 1.0})
+    rows = read_csv(csv)
+    assert master.columns == ["p0.y", "p0.count", "p0.flag", "p1.y", "p1.count", "p1.flag"]
+    # Jacobi: each output reaches the other FMU one step later
+    assert list(rows["p0.y"]) == [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # p0.u is overwritten by p1.y = 0 at step 0
+    assert list(rows["p0.count"]) == [0, 1, 2, 3, 4, 5]
+    assert list(rows["p0.flag"]) == [0, 1, 0, 1, 0, 1]
+
+
+def test_events_and_time_on_the_integer_grid(probe_fmu, tmp_path):
+    settings = RunSettings(stop_time=0.3, step_size=0.1,
+                           events=[Event(0.1, 1, {"p0.gain": 5.0}), Event(0.2, 2, {"p1.gain": 0.0})])
+    spec, comps = probe_system(probe_fmu, 2)
+    spec.connections = []
+    wiring = check_system(spec, comps, allow_unconnected=["p0.u", "p1.u"], overrides={"p0.u": 1.0, "p1.u": 1.0},
+                          run_time_targets=["p0.gain", "p1.gain"])
+    rows = []
+    master = Master(wiring, settings, sink=rows.append)
+    master.run()
+    assert [r[0] for r in rows] == [0.0, 0.1, 0.2, 0.30000000000000004]  # t_k = k h, never accumulated
+    assert [r[1] for r in rows] == [0.0, 1.0, 5.0, 5.0]  # p0.y: the event before the step at t = 0.1
+    assert [r[4] for r in rows] == [0.0, 1.0, 1.0, 0.0]  # p1.y
+
+
+def test_multi_rate_steps(probe_fmu, tmp_path):
+    report, csv, _ = run_probe(probe_fmu, tmp_path,
+                               RunSettings(stop_time=1.0, step_size=0.01, step_multiples={"p1": 4}))
+    rows = read_csv(csv)
+    assert rows["p0.count"][-1] == 100 and rows["p1.count"][-1] == 25
+    assert list(rows["p1.count"][:9]) == [0, 1, 1, 1, 1, 2, 2, 2, 2]  # held between its steps
+
+
+def test_bad_settings_are_all_reported(probe_fmu):
+    spec, comps = probe_system(probe_fmu)
+    wiring = check_system(spec, comps)
+    with pytest.raises(WiringError) as info:
+        Master(wiring, RunSettings(stop_time=1.0, step_size=0.03, algorithm="newton", order=["p0"],
+                                   step_multiples={"p9": 2}, events=[Event(0.0, 0, {"p0.gain": "high"})]))
+    problems = info.value.problems
+    assert "algorithm must be 'jacobi' or 'gauss_seidel', got 'newton'" in problems
+    assert "stop time 1.0 s is not an integer multiple of the step 0.03 s" in problems
+    assert "order must list every component once: got ['p0'], components ['p0', 'p1']" in problems
+    assert "step multiple for unknown component 'p9' (components: ['p0', 'p1'])" in problems
+    assert "event at t = 0.0 s: gain is a Real, got 'high'" in problems
+
+
+def test_type_mismatch_is_a_wiring_error(probe_fmu):
+    spec, comps = probe_system(probe_fmu)
+    spec.connections = [Connection(Endpoint("p0", "count"), Endpoint("p1", "u")),
+                        Connection(Endpoint("p1", "y"), Endpoint("p0", "u"))]
+    with pytest.raises(WiringError, match=r"type mismatch, p0.count is Integer but p1.u is Real"):
+        check_system(spec, comps)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def test_a_killed_run_leaves_every_completed_step_on_disk(paper_ssp, tmp_path):
+    """SIGKILL (no chance to clean up) midway through a long run: the CSV reads back, whole rows only."""
+    out = tmp_path / "killed"
+    scenario = tmp_path / "paper.toml"
+    text = (Path(__file__).parents[1] / "scenarios" / "paper.toml").read_text()
+    scenario.write_text(text.replace('system = "../fmus/AUVRegionTracking.ssp"', f'system = "{paper_ssp}"'))
+    cmd = [sys.executable, "-m", "auv_cosim.cli", "run", str(scenario), "--stop-time", "600", "--no-figures",
+           "--no-progress", "--output", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    csv = out / "results.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if csv.exists() and csv.stat().st_size > 200_000:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    rows = read_results(csv)
+    assert 100 < len(rows) < 60001
+    np.testing.assert_allclose(np.diff(rows["time"]), 0.01, rtol=1e-9)
+    text = csv.read_text()
+    lines = text.split("\n")  # the last piece is "" or a line the kill cut short
+    complete = lines[1:-1]
+    width = len(lines[0].split(","))
+    assert all(len(line.split(",")) == width for line in complete)
+    assert len(rows) == len(complete)
+    whole = tmp_path / "whole.csv"
+    whole.write_text("\n".join(lines[:-1]) + "\n")
+    assert len(read_csv(whole)) == len(rows)  # fmpy reads it too
+    assert not math.isnan(rows["plant.eta[1]"][-1])
