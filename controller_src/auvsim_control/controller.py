@@ -82,11 +82,11 @@ class ControllerParameters:
     """Half-width of the attitude band of roll, pitch and yaw, rad (> 0)."""
     k_position: float = _p(50.0, "N/m3")
     """Gain of the position region potential, N/m^3 (> 0): dxi[:3] = 2 k max(0, f_p) d_eta[:3]."""
-    k_attitude: float = _p(50.0, "N.m/rad3")
+    k_attitude: float = _p(500.0, "N.m/rad3")
     """Gain of the attitude band potentials, N m/rad^3 (> 0): dxi[3+j] = 2 k max(0, f_j) d_eta[3+j]."""
     alpha_position: float = _p(0.25, "m/(N.s)")
     """Gain from the position region error to the approach velocity, m/(N s) (> 0)."""
-    alpha_attitude: float = _p(0.25, "rad/(N.m.s)")
+    alpha_attitude: float = _p(0.1, "rad/(N.m.s)")
     """Gain from the attitude region error to the approach rate, rad/(N m s) (> 0)."""
     approach_speed_max: float = _p(0.4, "m/s")
     """Bound on the norm of the approach velocity alpha dxi[:3] relative to the moving centre, m/s (> 0)."""
@@ -134,6 +134,7 @@ class ControllerParameters:
             near = difflib.get_close_matches(str(self.mode), MODES, n=1)
             hint = f" (did you mean {near[0]!r}?)" if near else ""
             problems.append(f"mode must be one of {list(MODES)}, got {self.mode!r}{hint}")
+        typed = len(problems)
         for f in fields(self):
             if f.name == "mode":
                 continue
@@ -143,7 +144,7 @@ class ControllerParameters:
                 obj(self, f.name, _vector(value, len(unit), f.name, problems))
             else:
                 obj(self, f.name, _scalar(value, f.name, problems))
-        if problems:
+        if len(problems) > typed:  # the value checks below need numbers
             raise ConfigError(problems, source="controller parameters")
         positive = [
             "sample_time", "model_mismatch", "kappa_r", "epsilon", "k_position", "k_attitude", "alpha_position",
