@@ -1,0 +1,178 @@
+"""The paper's scenario (MODEL.md section 5) in the plain loop of the three cores, and the run metrics.
+
+Each mode runs once per session (120 s at 0.01 s). The assertions are the issue's criteria and orderings,
+not numbers the controller was tuned to: entering the region, staying within kappa_r + 1 cm at least 95 % of
+the time after entry, attitude errors under 0.1 rad, forces a thruster set can give, and the trade-off of the
+switching terms (sgn stays strictly inside and chatters; the saturated terms settle on the down-current edge).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from auv_cosim import metrics
+from auv_cosim.plain_loop import COLUMNS, PAPER_CURRENT, run_plain_loop
+from auvsim_control.controller import MODES, Controller, ControllerParameters
+from auvsim_current import CurrentModel
+from auvsim_vehicle import VehicleModel, builtin
+
+ODIN = builtin("odin_like")
+KAPPA = ControllerParameters().kappa_r
+
+
+@pytest.fixture(scope="module")
+def runs():
+    results = {mode: run_plain_loop(ControllerParameters(mode=mode)) for mode in MODES}
+    return results, {mode: metrics.summarize(r, KAPPA) for mode, r in results.items()}
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_vehicle_enters_and_tracks_the_moving_region(runs, mode, record_property):
+    result, summary = runs[0][mode], runs[1][mode]
+    for key, value in summary.items():
+        record_property(key, value)
+    assert summary["time_to_enter"] is not None and summary["time_to_enter"] < 30.0, summary
+    assert summary["fraction_within_tolerance"] >= 0.95, summary
+    assert summary["max_attitude_error_after_entry"] < 0.1, summary
+    # the fraction strictly inside is reported beside it (see the down-current edge test for what it shows)
+    assert 0.0 <= summary["fraction_strictly_inside"] <= summary["fraction_within_tolerance"]
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_transient_stays_within_the_thruster_limits(runs, mode):
+    peak = runs[1][mode]["max_abs_tau"]
+    assert all(p <= m for p, m in zip(peak, ODIN.tau_max)), (peak, ODIN.tau_max)
+
+
+@pytest.mark.parametrize("mode", ["fuzzy_smc", "smc_sat"])
+def test_a_saturated_switching_term_settles_on_the_down_current_edge(runs, mode):
+    """Inside the region dxi = 0 and sat(s/delta) is a finite-gain velocity loop: the current (towards +y)
+    drifts the vehicle until the region force balances the drag, just outside the sphere (MODEL.md sec. 3)."""
+    result, summary = runs[0][mode], runs[1][mode]
+    d = metrics.distance_to_centre(result)
+    late = result["time"] >= 60.0
+    offset_y = result["plant.eta[2]"][late] - result["controller.eta_d[2]"][late]
+    assert np.all(offset_y > 0.5 * KAPPA)  # on the down-current side
+    assert np.all(d[late] > KAPPA) and np.all(d[late] < KAPPA + 0.01)  # a few millimetres outside
+    assert summary["fraction_strictly_inside"] < 0.5
+
+
+def test_sign_switching_stays_inside_at_the_price_of_chattering(runs):
+    _, s = runs
+    assert s["smc_sign"]["fraction_strictly_inside"] > s["fuzzy_smc"]["fraction_strictly_inside"]
+    assert s["smc_sign"]["chattering_index"] > s["fuzzy_smc"]["chattering_index"]
+    assert s["smc_sign"]["chattering_index_after_entry"] > s["fuzzy_smc"]["chattering_index_after_entry"]
+    assert s["smc_sign"]["control_energy"] > s["fuzzy_smc"]["control_energy"]
+    # comparable tracking: both meet the same criterion (checked above); the fuzzy law is the smooth one
+    assert s["fuzzy_smc"]["chattering_index_after_entry"] < s["smc_sat"]["chattering_index_after_entry"] * 10
+
+
+def test_point_tracking_holds_the_centre(runs):
+    results, s = runs
+    assert s["point"]["final_distance"] < 0.1 * KAPPA < s["fuzzy_smc"]["final_distance"]
+    assert s["point"]["fraction_strictly_inside"] == 1.0
+
+
+@pytest.mark.parametrize("mismatch", [0.8, 1.25])
+def test_a_mismatched_nominal_model_still_tracks(mismatch):
+    """Position tracking is robust to a 20-25 % model error. The attitude has no stiffness inside its band
+    (g_hat cancels the righting moment): an over-estimated restoring moment (mismatch > 1) turns the surplus
+    into a destabilising moment, which drifts the attitude to the band edge, where the band's region error
+    holds it; so the bound on the attitude is the band plus a margin, not the band."""
+    p = ControllerParameters(model_mismatch=mismatch)
+    summary = metrics.summarize(run_plain_loop(p, stop_time=60.0), KAPPA)
+    assert summary["fraction_within_tolerance"] >= 0.95, summary
+    assert summary["max_attitude_error_after_entry"] < 1.5 * max(p.epsilon), summary
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The loop's semantics
+
+
+def test_rows_and_columns_follow_the_jacobi_schedule():
+    h = 0.01
+    result = run_plain_loop(stop_time=0.05, step_size=h)
+    assert result.dtype.names == COLUMNS and len(result) == 6
+    assert list(result["time"]) == [k * h for k in range(6)]
+    row0 = result[0]
+    assert all(row0[f"controller.tau[{i}]"] == 0.0 for i in range(1, 7))
+    assert [row0[f"controller.eta_d[{i}]"] for i in range(1, 4)] == [1.5, 0.0, -1.2]
+    # replay with the cores: the plant sees the controller's tau of t_k, the controller the plant's eta of t_k
+    model, flow, ctrl = VehicleModel(ODIN), CurrentModel(PAPER_CURRENT), Controller(ControllerParameters(), ODIN)
+    x, v, tau = [0.0] * 12, flow.velocity(), [0.0] * 6
+    for k in range(5):
+        x_next = model.rk4_step(x, tau, v, h)
+        out = ctrl.advance(k * h, h, x[:6], x[6:])
+        flow.advance(h)
+        v = flow.velocity()
+        row = result[k + 1]
+        assert [row[f"plant.eta[{i}]"] for i in range(1, 7)] + [row[f"plant.nu[{i}]"] for i in range(1, 7)] == x_next
+        assert [row[f"plant.tau_applied[{i}]"] for i in range(1, 7)] == tau
+        assert tuple(row[f"controller.tau[{i}]"] for i in range(1, 7)) == out.tau
+        assert row["controller.inside"] == out.inside and row["controller.region_value"] == out.region_value
+        x, tau = x_next, list(out.tau)
+
+
+def test_gauss_seidel_gives_the_controller_the_new_measurements():
+    jacobi = run_plain_loop(stop_time=0.05)
+    gs = run_plain_loop(stop_time=0.05, order="gauss_seidel")
+    ctrl = Controller(ControllerParameters(), ODIN)
+    eta1 = [gs[1][f"plant.eta[{i}]"] for i in range(1, 7)]
+    nu1 = [gs[1][f"plant.nu[{i}]"] for i in range(1, 7)]
+    out = ctrl.sample(0.01, eta1, nu1)
+    assert tuple(gs[1][f"controller.tau[{i}]"] for i in range(1, 7)) == out.tau
+    assert gs[1]["controller.tau[1]"] != jacobi[1]["controller.tau[1]"]
+    with pytest.raises(ValueError, match="order must be"):
+        run_plain_loop(stop_time=0.05, order="parallel")
+    with pytest.raises(ValueError, match="not a positive integer multiple"):
+        run_plain_loop(stop_time=0.055, step_size=0.01)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Metrics on constructed records
+
+
+def record(time) -> np.ndarray:
+    """A result with every column zero but ``time``."""
+    out = np.zeros(len(time), dtype=[(name, float) for name in COLUMNS])
+    out["time"] = time
+    return out
+
+
+def test_metrics_of_a_square_wave_force():
+    t = np.arange(101) * 0.01
+    tau = np.where(np.arange(101) % 2 == 0, 3.0, -3.0)
+    r = _set(record(t), "plant.tau_applied[2]", tau)
+    assert metrics.chattering_index(r) == pytest.approx(100 * 6.0 / 1.0)  # 100 jumps of 6 N in 1 s
+    assert metrics.control_energy(r) == pytest.approx(9.0 * 1.0)  # 3^2 N^2 over 1 s
+    r = _set(r, "plant.nu[2]", np.full(101, 0.5))
+    assert metrics.mechanical_work(r) == pytest.approx(1.5 * 1.0)  # |3 N * 0.5 m/s| over 1 s
+
+
+def test_entry_time_and_fractions():
+    t = np.arange(11) * 1.0
+    x = np.array([1.0, 0.5, 0.25, 0.2, 0.15, 0.205, 0.22, 0.1, 0.2, 0.19, 0.3])
+    r = _set(record(t), "plant.eta[1]", x)
+    assert metrics.time_to_enter(r, 0.2) == 3.0
+    # from t = 3 on: 8 rows, within 0.21: all but 0.22 and 0.3
+    assert metrics.fraction_within(r, 0.2, 0.01) == pytest.approx(6 / 8)
+    assert metrics.fraction_within(r, 0.2, strict=True) == pytest.approx(3 / 8)  # 0.15, 0.1, 0.19
+    assert metrics.time_to_enter(_set(record(t), "plant.eta[1]", np.ones(11)), 0.2) is None
+    s = metrics.summarize(_set(record(t), "plant.eta[1]", np.ones(11)), 0.2)
+    assert s["time_to_enter"] is None and s["fraction_within_tolerance"] == 0.0
+
+
+def test_attitude_error_is_wrapped():
+    t = np.arange(3) * 1.0
+    r = _set(record(t), "plant.eta[6]", np.array([math.pi - 0.01, -math.pi + 0.02, 0.0]))
+    r = _set(r, "controller.eta_d[6]", np.array([-math.pi + 0.01, math.pi - 0.01, 0.05]))
+    np.testing.assert_allclose(metrics.attitude_error(r)[:, 2], [-0.02, 0.03, -0.05], atol=1e-12)
+    assert metrics.max_attitude_error(r) == pytest.approx(0.05)
+
+
+def _set(r: np.ndarray, name: str, values) -> np.ndarray:
+    out = r.copy()
+    out[name] = values
+    return out

@@ -1,0 +1,159 @@
+"""The Mamdani fuzzy gain: membership functions, the rule base as data, exact centroid, scikit-fuzzy oracle."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auvsim_control.fuzzy import (
+    K_LABELS,
+    RULE_TABLE,
+    S_DOT_LABELS,
+    S_LABELS,
+    FuzzyGain,
+    membership,
+)
+from auvsim_vehicle.errors import ConfigError
+
+ONES = [1.0] * 6
+
+
+def unit_gain(**kw) -> FuzzyGain:
+    return FuzzyGain(ONES, ONES, [0.0] * 6, ONES, **kw)
+
+
+def test_rule_base_is_the_papers_table_1():
+    table = """
+        N  B B M S B
+        Z  B M S M B
+        P  B S M B B
+    """
+    expected = {row.split()[0]: tuple(row.split()[1:]) for row in table.strip().splitlines()}
+    assert dict(RULE_TABLE) == expected
+    assert S_LABELS == ("N", "Z", "P") and S_DOT_LABELS == ("NB", "NS", "ZE", "PS", "PB")
+    assert K_LABELS == ("S", "M", "B")
+
+
+@pytest.mark.parametrize("breakpoints", [(-0.5, 0.0, 0.5), (-0.9, -0.2, 0.05, 0.3, 1.0), (0.0, 0.25, 1.0)])
+def test_memberships_form_a_ruspini_partition_with_shoulders(breakpoints):
+    x = np.linspace(-1.5, 1.5, 3001)
+    mu = membership(x, breakpoints)
+    np.testing.assert_allclose(mu.sum(axis=1), 1.0, atol=1e-14)
+    assert np.all(mu >= 0) and np.all(mu <= 1)
+    np.testing.assert_array_equal(membership(breakpoints, breakpoints), np.eye(len(breakpoints)))
+    assert np.all(mu[x <= breakpoints[0], 0] == 1.0) and np.all(mu[x >= breakpoints[-1], -1] == 1.0)
+    # a triangle between its neighbours: at the midpoint of c_k and c_{k+1} both sets are 1/2
+    for k in range(len(breakpoints) - 1):
+        m = membership(0.5 * (breakpoints[k] + breakpoints[k + 1]), breakpoints)
+        assert m[k] == pytest.approx(0.5) and m[k + 1] == pytest.approx(0.5)
+
+
+def test_single_rule_outputs_are_the_centroids_of_the_output_sets():
+    g = unit_gain()
+    # s = Z and s_dot = ZE fully: only Z-ZE -> S fires; S is the triangle (0, 0, 0.5): centroid 1/6
+    assert g.normalized([0.0], [0.0])[0] == pytest.approx(1 / 6, rel=1e-15)
+    # s = P and s_dot = PB fully (shoulders): only P-PB -> B fires; B is the triangle (0.5, 1, 1): centroid 5/6
+    assert g.normalized([0.9], [0.95])[0] == pytest.approx(5 / 6, rel=1e-15)
+    # s = N, s_dot = ZE: only N-ZE -> M fires: the symmetric triangle (0, 0.5, 1): centroid 1/2
+    assert g.normalized([-0.7], [0.0])[0] == pytest.approx(0.5, rel=1e-15)
+    # with shoulders in the output universe: S is 1 on [0, 0.2], falling to 0 at 0.5
+    h = unit_gain(K_breakpoints=(0.2, 0.5, 0.9))
+    area = 0.2 + 0.5 * 0.3
+    moment = 0.2 * 0.2 / 2 + 0.5 * 0.3 * (0.2 + 0.3 / 3)
+    assert h.normalized([0.0], [0.0])[0] == pytest.approx(moment / area, rel=1e-14)
+
+
+def test_gain_is_point_symmetric_like_the_table():
+    g = unit_gain()
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(-1.2, 1.2, 500), rng.uniform(-1.2, 1.2, 500)
+    np.testing.assert_allclose(g.normalized(x, y), g.normalized(-x, -y), rtol=1e-13)
+
+
+def test_gain_scales_its_inputs_and_maps_the_output_range():
+    s_scale = [0.2, 0.3, 0.1, 0.5, 0.4, 0.2]
+    sd_scale = [0.5, 0.6, 0.4, 1.0, 2.0, 1.5]
+    K_min = [5.0, 4.0, 6.0, 1.0, 0.5, 2.0]
+    K_max = [60.0, 50.0, 40.0, 10.0, 5.0, 2.0]
+    g = FuzzyGain(s_scale, sd_scale, K_min, K_max)
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        s, sd = rng.normal(size=6) * 0.3, rng.normal(size=6)
+        K = g.gain(list(s), list(sd))
+        u = g.normalized(np.clip(s / s_scale, -1, 1), np.clip(sd / sd_scale, -1, 1))
+        np.testing.assert_allclose(K, np.array(K_min) + (np.array(K_max) - K_min) * u, rtol=1e-15)
+        assert all(isinstance(k, float) for k in K)
+        lo = np.array(K_min) + (np.array(K_max) - K_min) / 6
+        hi = np.array(K_max) - (np.array(K_max) - K_min) / 6
+        assert np.all(K >= lo - 1e-12) and np.all(K <= hi + 1e-12)
+
+
+def skfuzzy_system(s_bp, sd_bp, K_bp):
+    """The same fuzzy system in scikit-fuzzy's control API (universes on a grid holding every breakpoint)."""
+    from skfuzzy import control as ctrl
+
+    def sets(universe, bp):
+        out = []
+        for k in range(len(bp)):
+            pts = [bp[k - 1] if k else universe[0], bp[k], bp[k + 1] if k < len(bp) - 1 else universe[-1]]
+            vals = [0.0 if k else 1.0, 1.0, 0.0 if k < len(bp) - 1 else 1.0]
+            out.append(np.interp(universe, pts, vals))
+        return out
+
+    u_in = np.linspace(-1.0, 1.0, 401)  # step 0.005
+    u_out = np.linspace(0.0, 1.0, 2001)  # step 0.0005
+    s, sd = ctrl.Antecedent(u_in, "s"), ctrl.Antecedent(u_in, "s_dot")
+    K = ctrl.Consequent(u_out, "K", defuzzify_method="centroid")
+    for var, labels, universe, bp in ((s, S_LABELS, u_in, s_bp), (sd, S_DOT_LABELS, u_in, sd_bp),
+                                      (K, K_LABELS, u_out, K_bp)):
+        for label, mf in zip(labels, sets(universe, bp)):
+            var[label] = mf
+    rules = [ctrl.Rule(s[a] & sd[b], K[RULE_TABLE[a][j]]) for a in S_LABELS for j, b in enumerate(S_DOT_LABELS)]
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules), clip_to_bounds=True, cache=False, lenient=False)
+
+
+@pytest.mark.parametrize(
+    "s_bp,sd_bp,K_bp",
+    [
+        ((-0.5, 0.0, 0.5), (-0.6, -0.3, 0.0, 0.3, 0.6), (0.0, 0.5, 1.0)),  # the defaults
+        ((-0.8, 0.1, 0.35), (-0.9, -0.45, 0.05, 0.2, 0.75), (0.1, 0.35, 0.8)),  # asymmetric, output shoulders
+    ],
+)
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # inside scikit-fuzzy (np.maximum with out)
+def test_matches_scikit_fuzzy_on_random_inputs(s_bp, sd_bp, K_bp):
+    pytest.importorskip("skfuzzy")
+    n = 1000
+    rng = np.random.default_rng(5)
+    x, y = rng.uniform(-1.3, 1.3, n), rng.uniform(-1.3, 1.3, n)  # some beyond [-1, 1]: clipped by both
+    x[:5], y[:5] = s_bp[1], sd_bp[2]  # exactly on breakpoints too
+    sim = skfuzzy_system(s_bp, sd_bp, K_bp)
+    sim.input["s"] = x
+    sim.input["s_dot"] = y
+    sim.compute()
+    oracle = np.asarray(sim.output["K"])
+    ours = FuzzyGain(ONES, ONES, [0.0] * 6, ONES, s_bp, sd_bp, K_bp).normalized(x, y)
+    assert oracle.shape == ours.shape == (n,)
+    np.testing.assert_allclose(ours, oracle, rtol=1e-6, atol=0)
+    # and in physical units, with K on [K_min, K_max] = [5, 60] N
+    np.testing.assert_allclose(5.0 + 55.0 * ours, 5.0 + 55.0 * oracle, rtol=1e-6, atol=0)
+
+
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"s_breakpoints": (0.0, -0.5, 0.5)}, "s_breakpoints must be strictly increasing"),
+        ({"s_dot_breakpoints": (-0.6, -0.3, 0.0, 0.3)}, "s_dot_breakpoints must have 5 breakpoints"),
+        ({"K_breakpoints": (-0.1, 0.5, 1.0)}, "K_breakpoints must lie within [0, 1]"),
+        ({"rule_table": {**RULE_TABLE, "Z": ("B", "M", "X", "M", "B")}}, "rule table row 'Z'"),
+    ],
+)
+def test_bad_fuzzy_configuration_is_named(kwargs, needle):
+    with pytest.raises(ConfigError) as info:
+        unit_gain(**kwargs)
+    assert needle in str(info.value)
+
+
+def test_bad_scales_and_ranges_are_reported_together():
+    with pytest.raises(ConfigError) as info:
+        FuzzyGain([0.0] * 6, ONES, [2.0] * 6, ONES)
+    assert len(info.value.problems) == 2
+    assert "must be > 0" in str(info.value) and "K_min <= K_max" in str(info.value)
