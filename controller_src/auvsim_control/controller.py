@@ -10,6 +10,33 @@ every sample instant in ``(t, t + h]`` with the given measurements (zero-order h
 instant; the outputs are those of the last sample. Before the first sample every measurement-dependent output
 is zero (no control force) and ``eta_d`` is the reference at the start time.
 
+Defaults (the paper's scenario on the ``odin_like`` vehicle, MODEL.md section 5) and why:
+
+* ``kappa_r = 0.2 m``, ``epsilon = 0.1 rad``: the paper's region. ``sample_time = 0.01 s``: the communication step.
+* One time scale for every outer loop: near the region the approach speed grows like
+  ``alpha k 4 kappa^2 e`` with the distance ``e`` outside; ``alpha_position = 0.25 m/(N s)`` and
+  ``k_position = 50 N/m^3`` make that 2 1/s, and so do ``alpha_attitude = 0.1 rad/(N m s)`` with
+  ``k_attitude = 500 N m/rad^3`` (bands of 0.1 rad) and, in ``point`` mode, ``alpha k_point`` with
+  ``k_point_position = 8 N/m`` and ``k_point_attitude = 20 N m/rad``. The stiff bands hold the attitude near
+  the band edge when the nominal model over-estimates the restoring moment (25 %: within 8 % of the band).
+* ``approach_speed_max = 0.4 m/s`` (a tanh saturation, see :func:`~.region.bound_region_vector`): MODEL.md
+  suggests 0.5 m/s; with it the braking into the region asks ``M v_r_dot`` for about 180 N, with 0.4 m/s the
+  transient peaks near 130 N, within the 200 N per axis of the vehicle's thrusters. ``approach_rate_max =
+  0.2 rad/s``.
+* ``region_force_max = 40 N`` (a fifth of a thruster axis; unbounded, the region force at the start, 1.9 m
+  away, would be ``2 k d^3`` = 700 N) and ``region_moment_max = 5 N m`` (a tenth of the 50 N m axis).
+* ``delta = 0.05`` (m/s, rad/s) and ``K_min``/``K_max`` = 5/60 N and 1/10 N m: the fuzzy output stays in
+  ``[K_min + R/6, K_max - R/6]`` (R the range), i.e. 14.2 to 50.8 N and 2.5 to 8.5 N m. On the sliding surface
+  K is about 14 N, so ``K/delta`` = 280 N s/m, a velocity loop with time constant ``M delta / K`` of about 0.6 s
+  (well inside the discrete-time limits at 0.01 s); in the reaching phase K rises to 50 N.
+* ``K_smc`` = 20 N and 3 N m, comparable to the fuzzy gain on the surface, so that the conventional modes
+  track like the fuzzy one and the comparison is about chattering.
+* ``s_scale = 0.2`` (m/s, rad/s): ``|s|`` beyond 0.1 is fully N or P. ``s_dot_scale`` = 0.5 m/s^2, 1 rad/s^2.
+  Breakpoints: evenly spread partitions, (-0.5, 0, 0.5), (-0.6, -0.3, 0, 0.3, 0.6) and (0, 0.5, 1) (the
+  paper's Figs. 2-4 are not in the text).
+* ``derivative_filter_time = 0.03 s``: three samples; it smooths the difference quotients without a lag that
+  matters on the loops' time scale of 0.5 s.
+
 A sample never leaves the controller half-updated: measurements are checked first (finite, pitch away from
 +-90 deg), the filter memories are committed only once ``tau`` is known to be finite, and a failure raises
 ``StateError``/``SingularityError`` (both ``ValueError``/``ArithmeticError``) with the state unchanged.
@@ -28,7 +55,7 @@ from typing import Any, Literal, NamedTuple
 
 from auvsim_vehicle.dynamics import check_finite
 from auvsim_vehicle.errors import ConfigError, StateError
-from auvsim_vehicle.kinematics import check_theta
+from auvsim_vehicle.kinematics import COS_THETA_MIN, check_theta
 from auvsim_vehicle.parameters import VehicleParameters, _scalar, _vector
 
 from .fuzzy import (
@@ -66,8 +93,8 @@ def _p(default: Any, unit: str | tuple[str, ...] | None) -> Any:
 class ControllerParameters:
     """Parameters of the controller (SI units, radians). Every problem is reported at once as a ConfigError.
 
-    The defaults run the paper's scenario (MODEL.md section 5) on the ``odin_like`` vehicle: see
-    ``tests/test_closed_loop.py`` for what they achieve and the README of the controller for why.
+    The defaults run the paper's scenario (MODEL.md section 5) on the ``odin_like`` vehicle: the module
+    docstring says why each was chosen, ``tests/test_closed_loop.py`` checks what they achieve.
     """
 
     mode: str = _p("fuzzy_smc", None)
@@ -98,7 +125,7 @@ class ControllerParameters:
     """Bound on each Euler-angle component of the region moment dxi[3+j], N m (> 0)."""
     k_point_position: float = _p(8.0, "N/m")
     """point mode: linear position error gain, N/m (> 0), replacing the region error."""
-    k_point_attitude: float = _p(4.0, "N.m/rad")
+    k_point_attitude: float = _p(20.0, "N.m/rad")
     """point mode: linear attitude error gain, N m/rad (> 0), replacing the region error."""
     delta: Vec6 = _p((0.05, 0.05, 0.05, 0.05, 0.05, 0.05), _VEL)
     """Boundary layer of sat(s/delta) per DOF, m/s and rad/s (> 0)."""
@@ -252,7 +279,7 @@ class Controller:
         check_finite("nu", nu)
         if self.t_last is not None and not t > self.t_last:
             raise ValueError(f"sample time must increase: t = {t!r} s after a sample at {self.t_last!r} s")
-        if not abs(math.cos(eta[4])) >= 1e-3:
+        if not abs(math.cos(eta[4])) >= COS_THETA_MIN:
             check_theta(eta[4])
         p = self.params
         dt = p.sample_time if self.t_last is None else t - self.t_last

@@ -39,7 +39,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from auvsim_vehicle.dynamics import VehicleModel
-from auvsim_vehicle.kinematics import check_theta
+from auvsim_vehicle.kinematics import COS_THETA_MIN, check_theta
 
 
 class Frame:
@@ -76,7 +76,7 @@ class Frame:
 
     def transpose_times(self, f: Sequence[float]) -> tuple[float, ...]:
         """``J^T f``: a generalized force in eta coordinates (N, N m per rad) to the body frame (N, N m)."""
-        if not abs(self.cth) >= 1e-3:
+        if not abs(self.cth) >= COS_THETA_MIN:
             check_theta(self._theta)
         cphi, sphi, cth = self.cphi, self.sphi, self.cth
         tth = self.sth / cth
