@@ -97,7 +97,7 @@ class ControllerParameters:
     docstring says why each was chosen, ``tests/test_closed_loop.py`` checks what they achieve.
     """
 
-    mode: str = _p("fuzzy_smc", None)
+    mode: Mode = _p("fuzzy_smc", None)
     """Control law: fuzzy_smc (the paper), smc_sign, smc_sat (constant gain K_smc) or point (linear error)."""
     sample_time: float = _p(0.01, "s")
     """Sample time T_s of the control law, s (> 0); samples at the instants j T_s."""
