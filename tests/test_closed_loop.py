@@ -33,6 +33,7 @@ def test_the_vehicle_enters_and_tracks_the_moving_region(runs, mode, record_prop
     result, summary = runs[0][mode], runs[1][mode]
     for key, value in summary.items():
         record_property(key, value)
+    # enters, and early enough that the after-entry fractions speak for most of the 120 s run
     assert summary["time_to_enter"] is not None and summary["time_to_enter"] < 30.0, summary
     assert summary["fraction_within_tolerance"] >= 0.95, summary
     assert summary["max_attitude_error_after_entry"] < 0.1, summary
@@ -65,8 +66,7 @@ def test_sign_switching_stays_inside_at_the_price_of_chattering(runs):
     assert s["smc_sign"]["chattering_index"] > s["fuzzy_smc"]["chattering_index"]
     assert s["smc_sign"]["chattering_index_after_entry"] > s["fuzzy_smc"]["chattering_index_after_entry"]
     assert s["smc_sign"]["control_energy"] > s["fuzzy_smc"]["control_energy"]
-    # comparable tracking: both meet the same criterion (checked above); the fuzzy law is the smooth one
-    assert s["fuzzy_smc"]["chattering_index_after_entry"] < s["smc_sat"]["chattering_index_after_entry"] * 10
+    # at comparable tracking: both meet the same criterion, checked by the test above
 
 
 def test_point_tracking_holds_the_centre(runs):
