@@ -144,6 +144,8 @@ def test_matches_scikit_fuzzy_on_random_inputs(s_bp, sd_bp, K_bp):
         ({"s_dot_breakpoints": (-0.6, -0.3, 0.0, 0.3)}, "s_dot_breakpoints must have 5 breakpoints"),
         ({"K_breakpoints": (-0.1, 0.5, 1.0)}, "K_breakpoints must lie within [0, 1]"),
         ({"rule_table": {**RULE_TABLE, "Z": ("B", "M", "X", "M", "B")}}, "rule table row 'Z'"),
+        ({"rule_table": {k: tuple("B" if o == "M" else o for o in v) for k, v in RULE_TABLE.items()}},
+         "every gain set must conclude some rule; ['M'] conclude none"),
     ],
 )
 def test_bad_fuzzy_configuration_is_named(kwargs, needle):

@@ -33,7 +33,9 @@ matrix product with weights precomputed from the breakpoints. ``tests/test_fuzzy
 against scikit-fuzzy's ``ControlSystem`` (which integrates the same piecewise-linear sets on a fine grid).
 
 The whole inference for all DOFs and all 15 rules is a fixed sequence of about twenty numpy calls on arrays
-of shape (n_dof, 8), (n_dof, 15) and (n_dof, 13): no Python loop over rules, no ``eval``.
+of shape (n_dof, 8), (n_dof, 15) and (n_dof, 13): the rule strengths are one ``minimum`` over index arrays
+built from the table, the cut levels one ``maximum.reduceat`` over the rules grouped by their gain set. No
+Python loop over rules, no ``eval``.
 """
 from __future__ import annotations
 
@@ -194,10 +196,13 @@ class FuzzyGain:
         # inputs of one DOF: the s sets then the s_dot sets, side by side
         pairs = zip(ramp_coefficients(s_breakpoints), ramp_coefficients(s_dot_breakpoints))
         self._A, self._B, self._C, self._D = (np.concatenate(p) for p in pairs)
-        # rule r = (i, j) in row-major order -> output set; mask[o, r] = 1 when rule r concludes set o
-        out_index = [K_LABELS.index(rule_table[a][j]) for a in S_LABELS for j in range(nd)]
-        self._mask = np.zeros((len(K_LABELS), ns * nd))
-        self._mask[out_index, np.arange(ns * nd)] = 1.0
+        # the rules (s set i, s_dot set j) -> gain set o, grouped by o: rule r fires with
+        # min(mu[:, rule_s[r]], mu[:, rule_s_dot[r]]); set o is cut at the max over its group, which starts at
+        # column group_start[o] (every output set must conclude some rule)
+        rules = sorted((K_LABELS.index(rule_table[a][j]), i, j) for i, a in enumerate(S_LABELS) for j in range(nd))
+        self._rule_s = np.array([i for _, i, _ in rules])
+        self._rule_s_dot = np.array([ns + j for _, _, j in rules])
+        self._group_start = np.searchsorted([o for o, _, _ in rules], np.arange(len(K_LABELS)))
         self._W = _centroid_weights(self.K_breakpoints)
         self._ns = ns
         # hot path of gain(): the 2 n_dof normalised inputs -> (n_dof, 8) membership arguments
@@ -219,9 +224,8 @@ class FuzzyGain:
     def _infer(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """Mamdani inference for membership arguments ``X`` (m, 8): normalised centroids (m,)."""
         mu = np.maximum(np.minimum(X * self._A + self._B, X * self._C + self._D), 0.0)
-        ns = self._ns
-        w = np.minimum(mu[:, :ns, None], mu[:, None, ns:]).reshape(len(X), 1, -1)  # (m, 1, 15) rule strengths
-        lam = (w * self._mask).max(axis=2)  # (m, 3) cut level of each output set
+        w = np.minimum(mu[:, self._rule_s], mu[:, self._rule_s_dot])  # (m, 15) rule strengths
+        lam = np.maximum.reduceat(w, self._group_start, axis=1)  # (m, 3) cut level of each output set
         c = np.minimum(np.minimum(lam[:, :-1], lam[:, 1:]), 0.5)
         lam2 = lam * lam
         am = np.concatenate((lam, lam2, lam2 * lam, c, c * c), axis=1) @ self._W
@@ -247,4 +251,7 @@ def _rule_table_problems(table: Mapping[str, Sequence[str]]) -> list[str]:
                 f"rule table row {row!r} must give one of {list(K_LABELS)} for each of {list(S_DOT_LABELS)}, "
                 f"got {list(outs)}"
             )
+    unused = [o for o in K_LABELS if not any(o in outs for outs in table.values())]
+    if unused and not problems:
+        problems.append(f"every gain set must conclude some rule; {unused} conclude none")
     return problems
