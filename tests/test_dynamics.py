@@ -18,24 +18,24 @@ RNG = np.random.default_rng(7)
 ODIN = builtin("odin_like")
 
 
-def random_vehicle():
+def random_vehicle(rng=RNG):
     """A vehicle with full (non-diagonal) symmetric positive-definite inertia and added mass, off-centre CG."""
-    A = RNG.normal(size=(6, 6))
-    I3 = RNG.normal(size=(3, 3))
+    A = rng.normal(size=(6, 6))
+    I3 = rng.normal(size=(3, 3))
     return dataclasses.replace(
         ODIN,
         name="random",
         inertia=tuple(map(tuple, I3 @ I3.T + 3 * np.eye(3))),
         added_mass=tuple(map(tuple, 5 * (A @ A.T) + 10 * np.eye(6))),
-        r_G=tuple(RNG.normal(size=3) * 0.05),
-        r_B=tuple(RNG.normal(size=3) * 0.02),
+        r_G=tuple(rng.normal(size=3) * 0.05),
+        r_B=tuple(rng.normal(size=3) * 0.02),
         volume=ODIN.volume * 1.01,
     )
 
 
-def random_state(scale=0.5):
-    x = RNG.normal(size=12) * scale
-    x[4] = RNG.uniform(-1.2, 1.2)
+def random_state(scale=0.5, rng=RNG):
+    x = rng.normal(size=12) * scale
+    x[4] = rng.uniform(-1.2, 1.2)
     return x
 
 
@@ -135,23 +135,26 @@ def test_terminal_surge_speed_with_quadratic_damping():
 
 
 def test_rk4_matches_solve_ivp_with_held_inputs():
-    params = random_vehicle()
+    rng = np.random.default_rng(2024)  # its own draws: the bounds below are for this vehicle and state
+    params = random_vehicle(rng)
     model = VehicleModel(params)
-    x0 = random_state(0.3)
-    tau = RNG.normal(size=6) * 15
+    x0 = random_state(0.3, rng)
+    tau = rng.normal(size=6) * 15
     vc = [0.1, -0.05, 0.02]
     T, h = 10.0, 0.01
+    checkpoints = np.arange(1, 11) * 1.0
     sol = solve_ivp(lambda t, x: state_derivative_reference(params, x, tau, vc), (0, T), x0,
-                    method="DOP853", rtol=1e-13, atol=1e-13, dense_output=True)
+                    method="DOP853", rtol=2.3e-14, atol=1e-16, t_eval=checkpoints)
     # RK4's global error is O(h^4): within 1e-7 with one sub-step, and 8^4 = 4096 times smaller with eight,
-    # down to the reference's own error (DOP853 at rtol 1e-13 over 10 s: about 5e-11 here).
+    # down to the reference's own error (DOP853 at its tightest tolerance: about 1e-11 here; at rtol 1e-13 it
+    # is 7.5e-10, too loose to see RK4's error with eight sub-steps).
     errors = {}
     for n_substeps in (1, 8):
         x, err = list(x0), 0.0
         for k in range(1, 1001):
             x = model.rk4_step(x, list(tau), vc, h, n_substeps)
             if k % 100 == 0:
-                err = max(err, np.abs(np.subtract(x, sol.sol(k * h))).max())
+                err = max(err, np.abs(np.subtract(x, sol.y[:, k // 100 - 1])).max())
         errors[n_substeps] = err
     assert errors[1] < 1e-7
     assert errors[8] < 2e-10
@@ -223,3 +226,32 @@ def test_thruster_limits():
     assert model.saturate(tau) == tau
     assert model.saturate(tau, limit=True) == [200.0, -200.0, 10.0, 50.0, -50.0, 1.0]
     assert model.saturate(tau, limit=True, scale=0.5) == [100.0, -100.0, 10.0, 25.0, -25.0, 1.0]
+
+
+@pytest.mark.parametrize("params", [ODIN, random_vehicle()], ids=["odin_like", "full_matrices"])
+def test_generated_inverse_dynamics_equals_reference_matrices(params):
+    model = VehicleModel(params)
+    M = params.M_matrix
+    for _ in range(50):
+        eta = random_state()[:6]
+        nu, w, w_dot = RNG.normal(size=6), RNG.normal(size=6), RNG.normal(size=6)
+        expected = (M @ w_dot + C_from_M(M, nu) @ w
+                    + D(nu, params.linear_damping, params.quadratic_damping) @ w
+                    + g_vector(eta, params.W, params.B, params.r_G, params.r_B))
+        got = model.inverse_dynamics(eta[3], eta[4], list(nu), list(w), list(w_dot))
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def test_generated_source_leaves_out_zero_terms():
+    src = VehicleModel(ODIN).source
+    assert "def derivative(" in src and "def rk4(" in src and "def inverse_dynamics(" in src
+    assert "0.0*" not in src  # zero coefficients are dropped, not multiplied
+    assert "115.9275*u" in src  # the mass appears as a literal
+
+
+def test_linear_combination_text():
+    from auvsim_vehicle.codegen import linear
+
+    assert linear([0.0, 2.0, -1.0, 1.0, -0.5], ["a", "b", "c", "d", "e"]) == "2.0*b - c + d - 0.5*e"
+    assert linear([0.0, 0.0], ["a", "b"]) == "0.0"
+    assert linear([-3.0], ["x"]) == "-3.0*x"

@@ -241,6 +241,13 @@ def test_a_killed_run_leaves_every_completed_step_on_disk(paper_ssp, tmp_path):
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
+    # the CSV writer process (long runs format their CSV in a child) drains the pipe, then exits
+    size, still = -1, 0
+    while still < 5 and time.monotonic() < deadline + 30:
+        time.sleep(0.1)
+        now = csv.stat().st_size
+        still = still + 1 if now == size else 0
+        size = now
     rows = read_results(csv)
     assert 100 < len(rows) < 60001
     np.testing.assert_allclose(np.diff(rows["time"]), 0.01, rtol=1e-9)

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import struct
+import subprocess
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +44,59 @@ class CsvStream:
             self._file.close()
 
     def __enter__(self) -> CsvStream:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+class CsvPipe:
+    """Like :class:`CsvStream`, but the text is written by a child process (:mod:`.csv_writer`) on another
+    core; each row is handed to the operating system (the pipe) as soon as it is written.
+
+    ``kinds`` has one letter per column: ``r`` for reals, ``i`` for integers and booleans.
+    """
+
+    def __init__(self, path: str | Path, columns: Sequence[str], kinds: str):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.columns = ["time", *columns]
+        if len(kinds) != len(columns):
+            raise ValueError(f"{len(columns)} columns but {len(kinds)} kinds")
+        self.rows = 0
+        self._pack = struct.Struct(f"={len(self.columns)}d").pack
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "auv_cosim.csv_writer", str(self.path), kinds],
+            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        )
+        self._fd = self._proc.stdin.fileno()
+        try:  # a larger pipe buffer (Linux): the master never waits for the writer in a normal run
+            import fcntl
+
+            fcntl.fcntl(self._fd, getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
+        except (ImportError, OSError):
+            pass
+        self._send((",".join(f'"{c}"' for c in self.columns) + "\n").encode("utf-8"))
+
+    def _send(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self._fd, view):]
+
+    def write(self, row: Sequence[float]) -> None:
+        self._send(self._pack(*row))
+        self.rows += 1
+
+    def close(self) -> None:
+        """Close the pipe and wait until the child has written every row."""
+        if self._proc.stdin and not self._proc.stdin.closed:
+            self._proc.stdin.close()
+            err = self._proc.stderr.read().decode("utf-8", "replace")
+            code = self._proc.wait()
+            if code != 0:
+                raise RuntimeError(f"the CSV writer for {self.path} failed with exit code {code}: {err[-2000:]}")
+
+    def __enter__(self) -> CsvPipe:
         return self
 
     def __exit__(self, *exc: Any) -> None:

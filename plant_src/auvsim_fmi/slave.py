@@ -92,6 +92,10 @@ class Slave(Fmi2Slave):
         self._getters: dict[int, Callable[[], Any]] = {}
         self._setters: dict[int, Callable[[Any], None]] = {}
         self._kind: dict[int, type] = {}
+        #: vector elements: value reference -> (the vector's list, index)
+        self._slots: dict[int, tuple[list, int]] = {}
+        #: cached batch plans, see _plan
+        self._plans: dict[tuple, list[tuple]] = {}
         self._initial_deps: dict[str, list[str] | None] = {}
         self._output_deps: dict[str, list[str] | None] = {}
         self.initialized = False
@@ -190,6 +194,7 @@ class Slave(Fmi2Slave):
                 setter=(lambda v, i=i: values.__setitem__(i, float(v))) if settable else None,
                 initial_depends_on=initial_depends_on(i) if initial_depends_on else None,
             )
+            self._slots[len(self.vars) - 1] = (values, i)
 
     # ----------------------------------------------------------------------------------------------------------
     # Model description
@@ -223,22 +228,54 @@ class Slave(Fmi2Slave):
     # ----------------------------------------------------------------------------------------------------------
     # Batch access (one bound callable per value reference)
 
+    def _plan(self, vrs: tuple[int, ...], cls: type, setting: bool) -> list[tuple]:
+        """How to read or write these value references in one pass: runs of consecutive elements of one
+        vector become one slice, every other variable its own getter or setter."""
+        plan: list[tuple] = []
+        for vr in vrs:
+            if vr not in self._kind:
+                raise KeyError(f"{self.instance_name}: no variable with value reference {vr}")
+            if self._kind[vr] is not cls or (setting and vr not in self._setters):
+                var = self.vars[vr]
+                action = "set" if setting else "get"
+                raise TypeError(
+                    f"{self.instance_name}: cannot {action} value reference {vr} as {cls.__name__}: variable "
+                    f"{var.name!r} ({var.causality.name}, {type(var).__name__})"
+                )
+            slot = self._slots.get(vr)
+            if slot is not None and plan and plan[-1][0] is _SLICE and plan[-1][1] is slot[0] \
+                    and plan[-1][3] == slot[1]:
+                lst, start, stop = plan[-1][1], plan[-1][2], plan[-1][3] + 1
+                plan[-1] = (_SLICE, lst, start, stop)
+            elif slot is not None:
+                plan.append((_SLICE, slot[0], slot[1], slot[1] + 1))
+            else:
+                plan.append((_ONE, self._setters[vr] if setting else self._getters[vr], 0, 0))
+        return plan
+
     def _get(self, vrs: Sequence[int], cls: type, conv: Callable[[Any], Any]) -> list[Any]:
-        try:
-            return [conv(self._getters[vr]()) for vr in vrs if self._kind[vr] is cls or _bad_type(vr, cls)]
-        except KeyError as exc:
-            raise KeyError(f"{self.instance_name}: no variable with value reference {exc.args[0]}") from None
+        key = (cls, False, tuple(vrs))
+        plan = self._plans.get(key) or self._plans.setdefault(key, self._plan(key[2], cls, False))
+        out: list[Any] = []
+        for kind, obj, start, stop in plan:
+            if kind is _SLICE:
+                out += obj[start:stop]
+            else:
+                out.append(conv(obj()))
+        return out
 
     def _set(self, vrs: Sequence[int], values: Sequence[Any], cls: type) -> None:
-        for vr, value in zip(vrs, values):
-            setter = self._setters.get(vr)
-            if setter is None or self._kind[vr] is not cls:
-                var = self.vars.get(vr)
-                what = f"{var.name!r} ({var.causality.name}, {type(var).__name__})" if var else "unknown"
-                raise TypeError(
-                    f"{self.instance_name}: cannot set value reference {vr} as {cls.__name__}: variable {what}"
-                )
-            setter(value)
+        key = (cls, True, tuple(vrs))
+        plan = self._plans.get(key) or self._plans.setdefault(key, self._plan(key[2], cls, True))
+        j = 0
+        for kind, obj, start, stop in plan:
+            if kind is _SLICE:
+                n = stop - start
+                obj[start:stop] = [float(v) for v in values[j:j + n]]
+                j += n
+            else:
+                obj(values[j])
+                j += 1
 
     @_balanced
     def get_real(self, vrs):
@@ -350,5 +387,4 @@ class Slave(Fmi2Slave):
         self.restore_internal_state(state["internal"])
 
 
-def _bad_type(vr: int, cls: type) -> bool:
-    raise TypeError(f"value reference {vr} is not of type {cls.__name__}")
+_SLICE, _ONE = "slice", "one"

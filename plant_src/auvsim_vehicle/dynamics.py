@@ -31,6 +31,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .codegen import compile_model
 from .errors import SingularityError, StateError
 from .hydrodynamics import D, nu_current, nu_current_dot
 from .kinematics import COS_THETA_MIN, J, check_theta
@@ -90,7 +91,9 @@ def _matvec(rows: tuple[tuple[tuple[int, float], ...], ...], x: Sequence[float])
 class VehicleModel:
     """The equations of motion of one parameter set, with every constant precomputed.
 
-    Methods take and return plain lists of floats; :meth:`derivative` is the hot path of the integrator.
+    Methods take and return plain lists of floats. The hot paths (:meth:`derivative`, :meth:`rk4_step`,
+    :meth:`inverse_dynamics`) run code generated for this parameter set by :mod:`.codegen`; the term methods
+    (:meth:`mass_times`, :meth:`coriolis_times`, ...) evaluate the same closed forms one term at a time.
     """
 
     def __init__(self, params: VehicleParameters):
@@ -101,11 +104,10 @@ class VehicleModel:
         self.M_inv = np.linalg.inv(self.M)
         self._MRB = _sparse_rows(self.M_RB)
         self._MA = _sparse_rows(self.M_A)
-        self._MA_lin = _sparse_rows(self.M_A[:, :3])
-        self._Minv = _sparse_rows(self.M_inv)
         self._dl = tuple(params.linear_damping)
         self._dq = tuple(params.quadratic_damping)
         self._tau_max = tuple(params.tau_max)
+        self._generated = compile_model(params)
         W, B = params.W, params.B
         (xg, yg, zg), (xb, yb, zb) = params.r_G, params.r_B
         self._WmB = W - B
@@ -164,56 +166,18 @@ class VehicleModel:
 
     def derivative(self, x: Sequence[float], tau: Sequence[float], v_current: Sequence[float]) -> list[float]:
         """``x_dot`` for ``x = [eta, nu]``, with ``tau`` already saturated (see :meth:`saturate`)."""
-        phi, theta, psi = x[3], x[4], x[5]
-        u, v, w, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
-        cphi, sphi = math.cos(phi), math.sin(phi)
-        cth, sth = math.cos(theta), math.sin(theta)
-        cpsi, spsi = math.cos(psi), math.sin(psi)
-        if not abs(cth) >= COS_THETA_MIN:  # also NaN
-            check_theta(theta)  # raises SingularityError with the full message
-        # R_zyx entries
-        r11, r12, r13 = cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth
-        r21, r22, r23 = spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi
-        r31, r32, r33 = -sth, cth * sphi, cth * cphi
-        # current in the body frame and its rate as the body turns
-        vn, ve, vd = v_current[0], v_current[1], v_current[2]
-        cu = r11 * vn + r21 * ve + r31 * vd
-        cv = r12 * vn + r22 * ve + r32 * vd
-        cw = r13 * vn + r23 * ve + r33 * vd
-        nu = (u, v, w, p, q, r)
-        nu_r = (u - cu, v - cv, w - cw, p, q, r)
-        ncd = (-(q * cw - r * cv), -(r * cu - p * cw), -(p * cv - q * cu))  # -omega x v_cb
-        # Coriolis terms from the skew construction: C(nu) nu = [nu2 x a ; nu1 x a + nu2 x b]
-        a = _matvec(self._MRB, nu)
-        b = _matvec(self._MA, nu_r)
-        c_rb = _coriolis_closed(a[0], a[1], a[2], a[3], a[4], a[5], nu)
-        c_a = _coriolis_closed(b[0], b[1], b[2], b[3], b[4], b[5], nu_r)
-        ma_ncd = _matvec(self._MA_lin, ncd)
-        dl, dq = self._dl, self._dq
-        WmB, gx, gy, gz = self._WmB, self._gx, self._gy, self._gz
-        g = (
-            WmB * sth,
-            -WmB * cth * sphi,
-            -WmB * cth * cphi,
-            -gy * cth * cphi + gz * cth * sphi,
-            gz * sth + gx * cth * cphi,
-            -gx * cth * sphi - gy * sth,
-        )
-        f = [
-            tau[i] - c_rb[i] - c_a[i] - (dl[i] + dq[i] * abs(nu_r[i])) * nu_r[i] - g[i] + ma_ncd[i]
-            for i in range(6)
-        ]
-        nu_dot = _matvec(self._Minv, f)
-        tth = sth / cth
-        return [
-            r11 * u + r12 * v + r13 * w,
-            r21 * u + r22 * v + r23 * w,
-            r31 * u + r32 * v + r33 * w,
-            p + (sphi * q + cphi * r) * tth,
-            cphi * q - sphi * r,
-            (sphi * q + cphi * r) / cth,
-            *nu_dot,
-        ]
+        return list(self._generated.derivative(*x[3:12], *tau, *v_current))
+
+    def inverse_dynamics(self, phi: float, theta: float, nu: Sequence[float], w: Sequence[float],
+                         w_dot: Sequence[float]) -> list[float]:
+        """``M w_dot + C(nu) w + D(nu) w + g(eta)`` in one call (no current): a controller's equivalent force
+        for the reference velocity ``w`` and its rate ``w_dot``."""
+        return self._generated.inverse_dynamics(phi, theta, nu, w, w_dot)
+
+    @property
+    def source(self) -> str:
+        """The generated Python of :meth:`derivative`, :meth:`rk4_step` and :meth:`inverse_dynamics`."""
+        return self._generated.source
 
     def kinetic_energy(self, nu: Sequence[float]) -> float:
         """``0.5 nu^T M nu`` (J) with the full inertia including added mass (no current)."""
@@ -238,21 +202,12 @@ class VehicleModel:
             raise ValueError(f"step size must be a finite number > 0, got {h!r}")
         if not (isinstance(n_substeps, int) and n_substeps >= 1):
             raise ValueError(f"n_substeps must be an integer >= 1, got {n_substeps!r}")
-        check_finite("tau", tau)
-        check_finite("v_current", v_current)
-        dt = h / n_substeps
-        half = 0.5 * dt
-        sixth = dt / 6.0
-        f = self.derivative
-        y = list(x)
-        rng = range(12)
+        total = sum(tau) + sum(v_current)
+        if total - total != 0.0:  # some input is NaN or infinite (or they overflow): find and name it
+            check_finite("tau", tau)
+            check_finite("v_current", v_current)
         try:
-            for _ in range(n_substeps):
-                k1 = f(y, tau, v_current)
-                k2 = f([y[i] + half * k1[i] for i in rng], tau, v_current)
-                k3 = f([y[i] + half * k2[i] for i in rng], tau, v_current)
-                k4 = f([y[i] + dt * k3[i] for i in rng], tau, v_current)
-                y = [y[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in rng]
+            y = self._generated.rk4(x, tau, v_current, h, n_substeps)
         except SingularityError:
             raise
         except (ValueError, OverflowError) as exc:  # math.cos(inf) and friends: the state blew up mid-step
@@ -291,6 +246,9 @@ def _body_current(phi: float, theta: float, psi: float, v_current: Sequence[floa
 
 def check_state(x: Sequence[float]) -> None:
     """Raise :class:`StateError` if a state is not finite or its velocity beyond :data:`DIVERGENCE_LIMIT`."""
+    total = sum(x)
+    if total - total == 0.0 and max(map(abs, x[6:12])) <= DIVERGENCE_LIMIT:
+        return  # the common case, checked in two passes over the state
     bad = [i for i, v in enumerate(x) if not math.isfinite(v)]
     if bad:
         names = [_STATE_NAMES[i] for i in bad]

@@ -132,9 +132,7 @@ class AUVPlant(Slave):
         self._refresh(self.model.saturate(self.tau, self.limit_tau, self.tau_limit_scale))
 
     def step(self, current_time: float, step_size: float) -> None:
-        tau, v_current = self.tau, self.v_current
-        check_finite("tau", tau)
-        check_finite("v_current", v_current)
+        tau, v_current = self.tau, self.v_current  # rk4_step rejects non-finite values, naming them
         if not self.tau_limit_scale > 0:
             raise ValueError(f"parameter 'tau_limit_scale' must be > 0, got {self.tau_limit_scale!r}")
         applied = self.model.saturate(tau, self.limit_tau, self.tau_limit_scale)
