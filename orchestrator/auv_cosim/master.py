@@ -37,12 +37,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
 from .errors import StepError, WiringError
-from .fmi import STATUS_NAMES, forget_instance, make_callbacks
+from .fmi import STATUS_NAMES, forget_instance, make_callbacks, unpack_once
 from .scenario import Event
 from .system import Endpoint, Value
 from .wiring import ComponentInfo, Wiring, coerce, type_problem
@@ -124,7 +123,7 @@ class Instance:
         self._sink = log_sink
         self.callbacks = make_callbacks(info.name, self._on_log)
         md = info.md
-        self.unzipdir = extract(str(info.fmu))
+        self.unzipdir = unpack_once(info.fmu)
         self.fmu = FMU2Slave(
             guid=md.guid, unzipDirectory=self.unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=info.name,
