@@ -38,6 +38,18 @@ class SystemFileError(ProblemsError):
     what = "problems in the system file"
 
 
+class CheckpointError(ProblemsError):
+    """A checkpoint file cannot be read, or does not belong to the system it is restored into."""
+
+    what = "problems with the checkpoint"
+
+
+class StudyError(ProblemsError):
+    """A study file is invalid (unknown keys, bad axes, parameters the FMUs do not have, ...)."""
+
+    what = "problems in the study"
+
+
 class StepError(RuntimeError):
     """An FMU failed during the run: it names the instance, the simulated time and the FMI status."""
 

@@ -20,6 +20,12 @@ leave it one at a time in the system's component order, each after its inputs we
 known at that moment. With the paper's system (current, plant, controller) the plant starts with the
 current's value at t0, and the controller with the plant's initial pose.
 
+**Checkpoints** (:mod:`.checkpoint`). ``checkpoint_at`` names base steps ``k`` at which the whole system is
+saved, between steps: after step ``k - 1``, before the events of step ``k``; ``on_checkpoint`` receives each
+:class:`~.checkpoint.Checkpoint`. A master given ``restore`` sets up as usual, sets every FMU to its state in
+the checkpoint and steps on from its step ``k`` (recording ``t_k`` first); only the events at steps ``>= k``
+are applied. The loop does no extra work per step for either.
+
 Value references are read and written in one batch per FMU and type, through preallocated ctypes arrays.
 FMI status: ``Warning`` is logged and the run goes on; ``Discard``, ``Error`` and ``Fatal`` stop the run with a
 :class:`StepError` naming the FMU, the time, the status and the FMU's own messages. Everything recorded up
@@ -28,6 +34,7 @@ to that point is already on disk. Ctrl-C stops the run at the end of the current
 from __future__ import annotations
 
 import ctypes
+import functools
 import logging
 import math
 import signal
@@ -40,7 +47,8 @@ from typing import Any
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
-from .errors import StepError, WiringError
+from .checkpoint import Checkpoint, capture, restore_state, state_capable_problems
+from .errors import CheckpointError, StepError, WiringError
 from .fmi import STATUS_NAMES, forget_instance, make_callbacks, unpack_once
 from .scenario import Event
 from .system import Endpoint, Value
@@ -189,16 +197,26 @@ class Master:
 
     ``sink`` receives ``[t, *values]`` for :attr:`columns` at ``t0`` and after every ``output_every``-th base
     step. Call :meth:`run` once.
+
+    ``checkpoint_at``: base steps at which :meth:`checkpoint` is handed to ``on_checkpoint``; ``restore``: a
+    checkpoint to continue from (see the module docstring).
     """
 
     def __init__(self, wiring: Wiring, settings: RunSettings, sink: Callable[[list], None] | None = None,
-                 progress: Callable[[int, int], None] | None = None):
+                 progress: Callable[[int, int], None] | None = None, *,
+                 checkpoint_at: Sequence[int] = (), on_checkpoint: Callable[[Checkpoint], None] | None = None,
+                 restore: Checkpoint | None = None):
         self.wiring = wiring
         self.settings = settings
         self.sink = sink or (lambda row: None)
         self.progress = progress
         self.warnings: list[str] = []
+        self.checkpoint_at = sorted(set(checkpoint_at))
+        self.on_checkpoint = on_checkpoint
+        self.restore = restore
+        self._at_step = 0
         self._check_settings()
+        self._check_checkpoints()
         names = [c.name for c in wiring.components]
         order = list(settings.order) if settings.order else names
         self.order = order
@@ -249,6 +267,32 @@ class Master:
                     problems.append(f"event at t = {ev.time} s: {problem}")
         if problems:
             raise WiringError(problems, source="run settings")
+
+    def _check_checkpoints(self) -> None:
+        if not (self.checkpoint_at or self.restore):
+            return
+        n = self.settings.n_steps
+        first = self.restore.step if self.restore else 0
+        problems = state_capable_problems(self.wiring)
+        for k in self.checkpoint_at:
+            if isinstance(k, bool) or not isinstance(k, int) or not first <= k <= n:
+                problems.append(f"checkpoint step must be an integer in {first}..{n}, got {k!r}")
+        if self.checkpoint_at and self.on_checkpoint is None:
+            problems.append("checkpoint steps given without on_checkpoint to receive them")
+        if problems:
+            raise CheckpointError(problems, source="checkpoint settings")
+
+    def checkpoint(self) -> Checkpoint:
+        """The whole system now (every FMU's serialized state, the held outputs, the step counter). Valid
+        between steps once the FMUs are set up: in ``on_checkpoint``, at the steps of ``checkpoint_at``."""
+        return capture(self, self._at_step)
+
+    def _checkpoint_action(self, k: int) -> Callable[[], None]:
+        def save() -> None:
+            self._at_step = k
+            self.on_checkpoint(self.checkpoint())
+
+        return save
 
     def _fmu_log(self, instance: str, status: int, message: str) -> None:
         level = logging.INFO if status == 0 else logging.WARNING if status == 1 else logging.ERROR
@@ -342,21 +386,28 @@ class Master:
         previous = self._install_interrupt()
         try:
             self.setup()
+            if self.restore is not None:
+                k = self._at_step = restore_state(self, self.restore)
+            k0 = k
             parts = self._row_layout()
-            self.sink([t0, *[v for p in parts for v in p]])
+            self.sink([t0 + k0 * h, *[v for p in parts for v in p]])
             rows += 1
-            events = {}
+            # what happens before the step that starts at t_k: checkpoints first, then events
+            events: dict[int, list[Callable[[], None]]] = {}
+            for step in self.checkpoint_at:
+                events.setdefault(step, []).append(self._checkpoint_action(step))
             for ev in s.events:
-                events.setdefault(ev.step, []).append(ev)
+                if ev.step >= k0:
+                    events.setdefault(ev.step, []).append(functools.partial(self._apply, ev))
             jacobi = s.algorithm == "jacobi"
             instances = self.instances
             every = s.output_every
             report_every = max(1, n // 200)
             sink = self.sink
-            for k in range(n):
+            for k in range(k0, n):
                 t = t0 + k * h
-                for ev in events.get(k, ()):
-                    self._apply(ev)
+                for action in events.get(k, ()):
+                    action()
                 due = [i for i in instances if k % i.multiple == 0]
                 if jacobi:
                     for inst in due:
@@ -384,6 +435,8 @@ class Master:
                     break
             else:
                 k = n
+                for action in events.get(n, ()):
+                    action()
         except StepError as exc:
             status, error = "failed", str(exc)
             raise

@@ -5,6 +5,7 @@ Outputs, in the scenario's output folder:
 * ``results.csv``  every recorded step, streamed (fmpy's CSV format);
 * ``summary.json`` run status, settings, wall time, real-time factor and the region-tracking metrics
   (written even when the run fails or is interrupted, with what was computed);
+* ``checkpoints/t_<time>s.json`` the whole system's state at the times asked for (:mod:`.checkpoint`);
 * ``figures/``     the paper's figures (:mod:`.figures`), when asked for.
 """
 from __future__ import annotations
@@ -13,11 +14,13 @@ import logging
 import shutil
 import sys
 import tempfile
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .checkpoint import Checkpoint, load_checkpoint, steps_of
 from .errors import StepError
 from .master import Master, RunReport, RunSettings
 from .results import CsvPipe, CsvStream, read_results, write_json
@@ -45,6 +48,9 @@ class RunResult:
     summary: Path
     metrics: dict[str, Any] = field(default_factory=dict)
     figures: list[Path] = field(default_factory=list)
+    checkpoints: list[Path] = field(default_factory=list)
+    restored_from: dict[str, Any] | None = None
+    """``{"step", "time", "identity"}`` of the checkpoint the run continued from."""
 
     @property
     def ok(self) -> bool:
@@ -69,9 +75,15 @@ def settings_of(scenario: Scenario) -> RunSettings:
 
 
 def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figures: bool = False,
-                 progress: bool | None = None) -> RunResult:
+                 progress: bool | None = None, *, checkpoint_at: Sequence[float] = (),
+                 restore: Checkpoint | str | Path | None = None) -> RunResult:
     """Run ``scenario``; return the :class:`RunResult`. A failing FMU raises :class:`StepError` after the
-    results so far and the summary (status ``failed``) are on disk; ``err.result`` holds the RunResult."""
+    results so far and the summary (status ``failed``) are on disk; ``err.result`` holds the RunResult.
+
+    ``checkpoint_at``: times (s, on the step grid) at which the whole system is saved into the output folder's
+    ``checkpoints/``. ``restore``: a checkpoint (or its file) of the same system to continue from; the run goes
+    on to the scenario's stop time with the scenario's events at or after the checkpoint, and its results and
+    metrics start at the checkpoint's time."""
     out = Path(output_dir) if output_dir is not None else scenario.output_dir
     out.mkdir(parents=True, exist_ok=True)
     csv_path, summary_path = out / "results.csv", out / "summary.json"
@@ -81,7 +93,16 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
         settings = settings_of(scenario)
         show = scenario.progress if progress is None else progress
         bar = _progress_bar(settings.n_steps, scenario.name) if show else None
-        master = Master(wiring, settings, progress=bar.update_to if bar else None)
+        start = load_checkpoint(restore) if isinstance(restore, (str, Path)) else restore
+        saved: list[Path] = []
+        note = {"scenario": scenario.name, "system": str(scenario.system)}
+
+        def save(cp: Checkpoint) -> None:
+            saved.append(replace(cp, extra=note).save(out / "checkpoints" / f"t_{cp.time:.10g}s.json"))
+
+        master = Master(wiring, settings, progress=bar.update_to if bar else None, on_checkpoint=save,
+                        checkpoint_at=steps_of(checkpoint_at, settings.start_time, settings.step_size,
+                                               settings.stop_time), restore=start)
         failure: StepError | None = None
         stream = None
         try:
@@ -97,7 +118,8 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
             if bar is not None:
                 bar.close()
         report = master.report
-        result = RunResult(scenario, report, csv_path, summary_path)
+        result = RunResult(scenario, report, csv_path, summary_path, checkpoints=saved, restored_from=None if
+                           start is None else {"step": start.step, "time": start.time, "identity": start.identity})
         result.metrics = _metrics(csv_path, wiring) if report.rows > 1 else {}
         write_json(summary_path, summary_of(result, wiring))
         if figures and report.rows > 1:
@@ -186,6 +208,8 @@ def summary_of(result: RunResult, wiring: Wiring) -> dict[str, Any]:
         },
         "metrics": result.metrics,
         "results_csv": str(result.csv),
+        "restored_from": result.restored_from,
+        "checkpoints": [str(p) for p in result.checkpoints],
         "auv_cosim_version": __version__,
     }
 

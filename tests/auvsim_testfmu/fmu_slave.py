@@ -40,3 +40,9 @@ class SignalProbe(Slave):
         self.y = self.gain * self.u
         self.count += 1
         self.flag = not self.flag
+
+    def internal_state(self) -> dict[str, Any]:
+        return {"y": self.y, "count": self.count, "flag": self.flag}
+
+    def restore_internal_state(self, state: dict[str, Any]) -> None:
+        self.y, self.count, self.flag = float(state["y"]), int(state["count"]), bool(state["flag"])

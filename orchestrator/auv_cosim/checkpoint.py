@@ -1,0 +1,360 @@
+"""Checkpoint and restore of a whole co-simulated system: every FMU's state and the master's step counter.
+
+A checkpoint at step ``k`` is the system at ``t_k = t0 + k h`` between two steps: step ``k - 1`` is done and
+every output read, the events of step ``k`` are not applied yet. It holds
+
+* each FMU's state as the bytes of ``fmi2GetFMUstate`` + ``fmi2SerializeFMUstate`` (opaque to the master;
+  our pythonfmu FMUs write JSON of every parameter, input and internal state, see ``auvsim_fmi.slave``);
+* the outputs the master holds (the values the next inputs are computed from), to check the restore;
+* the integer step ``k``; time is never stored as the thing to continue from, only ``k`` (``t_k`` is
+  recomputed as ``t0 + k h``);
+* the identity of the system and settings it belongs to, so that it cannot be restored into another one.
+
+Restoring sets up a :class:`~auv_cosim.master.Master` for the same system as usual (instantiate, start values,
+initialization), then sets each FMU's state from the checkpoint, checks that every FMU reports the outputs
+it had, and continues the step loop at ``k`` with the events at steps ``>= k``. The events before ``k`` are
+already in the FMUs' states and are not applied again. The continued run equals the straight run bit for
+bit (``tests/test_checkpoint.py``).
+
+**Identity.** What must match between the checkpoint and the system it is restored into (every mismatch is
+named, all at once, in one :class:`CheckpointError`):
+
+* per component: the FMU's GUID, the SHA-256 of the FMU file and the start values;
+* the connections;
+* the step size, start time, algorithm, stepping order and per-FMU step multiples;
+* the events before ``k``.
+
+The stop time and the recording interval are not part of it: a checkpoint can be continued to any later
+stop time, and events at or after ``k`` may differ (that is how a study branches N variants from one
+checkpoint: each variant is the base run with its own event at ``k``).
+
+**File format** (JSON, ``"version": 1``; floats in their shortest exact form, so they read back bit for bit)::
+
+    {
+      "format": "auv-cosim checkpoint", "version": 1, "created_by": "auv-cosim 0.1.0",
+      "step": 3000, "time": 30.0, "start_time": 0.0, "step_size": 0.01,
+      "settings": {"algorithm": "jacobi", "order": [...], "step_multiples": {"controller": 1, ...}},
+      "events_before": [{"step": 1000, "set": {"current.speed": 0.1}}],
+      "connections": ["current.v_current[1] -> plant.v_current[1]", ...],
+      "components": {"plant": {"guid": "...", "fmu_sha256": "...", "start_values": {...},
+                               "state": "<base64 of the serialized FMU state>",
+                               "outputs": {"Real": [...], "Integer": [...], "Boolean": [...]}}, ...},
+      "identity": "<sha256 of the identity fields>"
+    }
+"""
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from fmpy.fmi1 import FMICallException
+
+from . import __version__
+from .errors import CheckpointError
+from .fmi import file_sha256
+
+if TYPE_CHECKING:
+    from .master import Master
+    from .wiring import Wiring
+
+FORMAT = "auv-cosim checkpoint"
+VERSION = 1
+_KINDS = ("Real", "Integer", "Boolean")
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """The whole system at step :attr:`step`; see the module docstring."""
+
+    step: int
+    start_time: float
+    step_size: float
+    settings: dict[str, Any]
+    events_before: list[dict[str, Any]]
+    connections: list[str]
+    components: dict[str, dict[str, Any]]
+    """``{name: {"guid", "fmu_sha256", "start_values", "state" (bytes), "outputs" ({kind: values})}}``"""
+    created_by: str = f"auv-cosim {__version__}"
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Free-form notes (the scenario, the SSP file); not part of the identity."""
+
+    @property
+    def time(self) -> float:
+        """``t_k = t0 + k h`` (s)."""
+        return self.start_time + self.step * self.step_size
+
+    @property
+    def identity(self) -> str:
+        """SHA-256 of everything a restore must match (see the module docstring)."""
+        return _sha(_identity_fields(self.step_size, self.start_time, self.settings, self.events_before,
+                                     self.connections, self.components))
+
+    # ----------------------------------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        comps = {
+            name: {**{k: v for k, v in c.items() if k != "state"},
+                   "state": base64.b64encode(c["state"]).decode("ascii")}
+            for name, c in self.components.items()
+        }
+        return {
+            "format": FORMAT, "version": VERSION, "created_by": self.created_by,
+            "step": self.step, "time": self.time, "start_time": self.start_time, "step_size": self.step_size,
+            "settings": self.settings, "events_before": self.events_before, "connections": self.connections,
+            "components": comps, "identity": self.identity, "extra": self.extra,
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1, allow_nan=True) + "\n"
+
+    @classmethod
+    def from_json(cls, text: str, source: str | None = None) -> Checkpoint:
+        """Parse and check a checkpoint; every problem in one :class:`CheckpointError`."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise CheckpointError(f"not a checkpoint file: cannot parse JSON ({exc})", source=source) from None
+        return cls.from_dict(data, source=source)
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str | None = None) -> Checkpoint:
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            got = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise CheckpointError(f"not a checkpoint file: expected format {FORMAT!r}, got {got!r}", source=source)
+        if data.get("version") != VERSION:
+            raise CheckpointError(
+                f"checkpoint version {data.get('version')!r} is not supported (this is auv-cosim {__version__}, "
+                f"which reads version {VERSION})", source=source)
+        problems: list[str] = []
+        expected = {"step": int, "start_time": float, "step_size": float, "settings": dict, "events_before": list,
+                    "connections": list, "components": dict}
+        for key, kind in expected.items():
+            value = data.get(key)
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) if kind is float else (
+                isinstance(value, kind) and not isinstance(value, bool))
+            if not ok:
+                problems.append(f"{key}: expected {kind.__name__}, got {value!r:.80}")
+        components: dict[str, dict[str, Any]] = {}
+        for name, comp in (data.get("components") or {}).items():
+            if not isinstance(comp, dict):
+                problems.append(f"component {name!r}: expected a table, got {comp!r:.80}")
+                continue
+            missing = [k for k in ("guid", "fmu_sha256", "start_values", "state", "outputs") if k not in comp]
+            if missing:
+                problems.append(f"component {name!r}: missing {missing}")
+                continue
+            try:
+                state = base64.b64decode(comp["state"], validate=True)
+            except (ValueError, TypeError) as exc:
+                problems.append(f"component {name!r}: state is not base64 ({exc})")
+                continue
+            components[name] = {**comp, "state": state}
+        if problems:
+            raise CheckpointError(problems, source=source)
+        cp = cls(step=data["step"], start_time=float(data["start_time"]), step_size=float(data["step_size"]),
+                 settings=data["settings"], events_before=data["events_before"], connections=data["connections"],
+                 components=components, created_by=str(data.get("created_by", "")), extra=data.get("extra") or {})
+        if "identity" in data and data["identity"] != cp.identity:
+            raise CheckpointError(f"the file is corrupt: its identity {data['identity']!r} does not match its "
+                                  f"contents ({cp.identity!r})", source=source)
+        return cp
+
+    def save(self, path: str | Path) -> Path:
+        """Write the checkpoint (atomically: a crash leaves the previous file or none)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        part = path.with_suffix(path.suffix + ".part")
+        part.write_text(self.to_json(), encoding="utf-8")
+        part.replace(path)
+        return path
+
+
+def load_checkpoint(path: str | Path) -> Checkpoint:
+    """Read a checkpoint file written by :meth:`Checkpoint.save`."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint file not found: {str(path)!r}")
+    return Checkpoint.from_json(path.read_text(encoding="utf-8"), source=str(path))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# What a system is: computed the same way when capturing and when restoring
+
+
+def system_description(master: Master, step: int) -> dict[str, Any]:
+    """The identity fields of the system ``master`` runs, for a checkpoint at ``step``."""
+    s = master.settings
+    wiring: Wiring = master.wiring
+    return {
+        "step_size": float(s.step_size),
+        "start_time": float(s.start_time),
+        "settings": {
+            "algorithm": s.algorithm,
+            "order": list(master.order),
+            "step_multiples": {i.name: i.multiple for i in master.instances},
+        },
+        "events_before": events_before(s.events, step),
+        "connections": [str(c) for c in wiring.connections],
+        "components": {
+            c.name: {"guid": c.md.guid, "fmu_sha256": file_sha256(c.fmu),
+                     "start_values": dict(wiring.start_values.get(c.name, {}))}
+            for c in wiring.components
+        },
+    }
+
+
+def events_before(events: Any, step: int) -> list[dict[str, Any]]:
+    """The events applied before step ``step``, as data (``[{"step": k, "set": {...}}]``, in order)."""
+    return [{"step": ev.step, "set": dict(ev.values)} for ev in sorted(events, key=lambda e: e.step)
+            if ev.step < step]
+
+
+def _identity_fields(step_size: float, start_time: float, settings: dict, events: list, connections: list,
+                     components: dict) -> dict[str, Any]:
+    return {
+        "step_size": step_size, "start_time": start_time, "settings": settings, "events_before": events,
+        "connections": connections,
+        "components": {n: {k: c[k] for k in ("guid", "fmu_sha256", "start_values")} for n, c in components.items()},
+    }
+
+
+def _sha(data: Any) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode("utf-8")).hexdigest()
+
+
+def mismatches(checkpoint: Checkpoint, here: dict[str, Any]) -> list[str]:
+    """Why ``checkpoint`` does not belong to the system described by ``here`` (:func:`system_description`)."""
+    problems = []
+    for key, unit in (("step_size", " s"), ("start_time", " s")):
+        if getattr(checkpoint, key) != here[key]:
+            problems.append(f"{key}: the checkpoint's is {getattr(checkpoint, key)!r}{unit}, this run's is "
+                            f"{here[key]!r}{unit}")
+    for key, value in here["settings"].items():
+        theirs = checkpoint.settings.get(key)
+        if theirs != value:
+            problems.append(f"{key}: the checkpoint's is {theirs!r}, this run's is {value!r}")
+    if checkpoint.connections != here["connections"]:
+        gone = [c for c in checkpoint.connections if c not in here["connections"]]
+        new = [c for c in here["connections"] if c not in checkpoint.connections]
+        problems.append(f"connections differ: only in the checkpoint {gone[:3]}, only in this system {new[:3]}")
+    if checkpoint.events_before != here["events_before"]:
+        problems.append(f"the events before step {checkpoint.step} (t = {checkpoint.time:g} s) differ: the "
+                        f"checkpoint's {checkpoint.events_before}, this run's {here['events_before']}")
+    theirs, ours = checkpoint.components, here["components"]
+    if sorted(theirs) != sorted(ours):
+        problems.append(f"components differ: the checkpoint has {sorted(theirs)}, this system {sorted(ours)}")
+    for name in sorted(set(theirs) & set(ours)):
+        a, b = theirs[name], ours[name]
+        if a["guid"] != b["guid"]:
+            problems.append(f"component {name!r}: the checkpoint's FMU has GUID {a['guid']}, this one {b['guid']}")
+        elif a["fmu_sha256"] != b["fmu_sha256"]:
+            problems.append(f"component {name!r}: the FMU file differs from the checkpoint's (SHA-256 "
+                            f"{a['fmu_sha256'][:12]}... vs {b['fmu_sha256'][:12]}...)")
+        va, vb = a["start_values"], b["start_values"]
+        for var in sorted(set(va) | set(vb)):
+            if var not in vb:
+                problems.append(f"start value {name}.{var}: {va[var]!r} in the checkpoint, not set in this run")
+            elif var not in va:
+                problems.append(f"start value {name}.{var}: not set in the checkpoint, {vb[var]!r} in this run")
+            elif not _same(va[var], vb[var]):
+                problems.append(f"start value {name}.{var}: {va[var]!r} in the checkpoint, {vb[var]!r} in this run")
+    return problems
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return type(a) is type(b) and a == b
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Capture and restore (called by the master, with its FMUs set up)
+
+
+def capture(master: Master, step: int) -> Checkpoint:
+    """The state of every FMU of ``master`` and its held outputs at ``step``."""
+    desc = system_description(master, step)
+    t = master.settings.start_time + step * master.settings.step_size
+    for inst in master.instances:
+        try:
+            state = inst.fmu.getFMUstate()
+            try:
+                data = inst.fmu.serializeFMUstate(state)
+            finally:
+                inst.fmu.freeFMUstate(state)
+        except FMICallException as exc:
+            raise master._fail(inst, t, "fmi2GetFMUstate/fmi2SerializeFMUstate", exc) from None
+        comp = desc["components"][inst.name]
+        comp["state"] = bytes(data)
+        comp["outputs"] = {kind: list(values) for kind, (_, _, values) in inst.outputs.items()}
+    return Checkpoint(step=step, start_time=desc["start_time"], step_size=desc["step_size"],
+                      settings=desc["settings"], events_before=desc["events_before"],
+                      connections=desc["connections"], components=desc["components"])
+
+
+def restore_state(master: Master, checkpoint: Checkpoint) -> int:
+    """Set every FMU of ``master`` (set up and initialized) to its state in ``checkpoint``; return the step."""
+    s = master.settings
+    problems = []
+    if not 0 <= checkpoint.step <= s.n_steps:
+        problems.append(f"the checkpoint is at step {checkpoint.step} (t = {checkpoint.time:g} s), outside this "
+                        f"run's 0..{s.n_steps} (stop time {s.stop_time:g} s)")
+    problems += mismatches(checkpoint, system_description(master, checkpoint.step))
+    if problems:
+        raise CheckpointError(problems, source="checkpoint does not fit this system")
+    t = checkpoint.time
+    for inst in master.instances:
+        try:
+            state = inst.fmu.deSerializeFMUstate(checkpoint.components[inst.name]["state"])
+            try:
+                inst.fmu.setFMUstate(state)
+            finally:
+                inst.fmu.freeFMUstate(state)
+        except FMICallException as exc:
+            raise master._fail(inst, t, "fmi2DeSerializeFMUstate/fmi2SetFMUstate", exc) from None
+        inst.read_outputs()
+        saved = checkpoint.components[inst.name]["outputs"]
+        for kind, (names, _, values) in inst.outputs.items():
+            for name, got, was in zip(names, values, saved.get(kind, [])):
+                if not _same(float(got), float(was)):
+                    problems.append(f"{inst.name}.{name} is {got!r} after the restore but was {was!r} at the "
+                                    "checkpoint (the FMU does not restore its outputs with its state)")
+    if problems:
+        raise CheckpointError(problems, source=f"restoring step {checkpoint.step} (t = {t:g} s)")
+    return checkpoint.step
+
+
+def state_capable_problems(wiring: Wiring) -> list[str]:
+    """Components whose FMU cannot save and serialize its state (a checkpoint needs both)."""
+    out = []
+    for c in wiring.components:
+        cs = c.md.coSimulation
+        missing = [f for f in ("canGetAndSetFMUstate", "canSerializeFMUstate") if not getattr(cs, f, False)]
+        if missing:
+            out.append(f"component {c.name!r} ({c.md.modelName}): its FMU does not declare {' and '.join(missing)}")
+    return out
+
+
+
+def steps_of(times: Any, start_time: float, step_size: float, stop_time: float) -> list[int]:
+    """Base steps of checkpoint ``times`` (s); every time off the step grid or outside the run is reported."""
+    problems, steps = [], []
+    for t in times:
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+            problems.append(f"checkpoint time must be a number of seconds, got {t!r}")
+            continue
+        k = round((t - start_time) / step_size)
+        if abs(start_time + k * step_size - t) > 1e-9 * max(1.0, abs(t)):
+            problems.append(f"checkpoint time {t} s is not on the base step grid ({step_size} s)")
+        elif not start_time <= t <= stop_time + 1e-9 * max(1.0, stop_time):
+            problems.append(f"checkpoint time {t} s is outside the run ({start_time} s to {stop_time} s)")
+        else:
+            steps.append(k)
+    if problems:
+        raise CheckpointError(problems, source="checkpoint times")
+    return sorted(set(steps))
