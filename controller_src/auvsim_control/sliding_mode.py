@@ -148,13 +148,10 @@ def equivalent_control(
     """``tau_eq = M v_r_dot + C(nu) v_r + D(nu) v_r + g(eta)`` (N, N m, body frame) of a nominal ``model``.
 
     ``C(nu) = C_RB(nu) + C_A(nu)`` and ``D(nu)`` use the measured velocity: the controller does not know the
-    current, so it cannot form ``nu_r``.
+    current, so it cannot form ``nu_r``. Evaluated by the vehicle core's generated
+    :meth:`~auvsim_vehicle.dynamics.VehicleModel.inverse_dynamics` in one call.
     """
-    m = model.mass_times(v_r_dot)
-    c = model.coriolis_times(nu, v_r)
-    d = model.damping_times(nu, v_r)
-    g = model.restoring(eta[3], eta[4])
-    return [m[i] + c[i] + d[i] + g[i] for i in range(6)]
+    return model.inverse_dynamics(eta[3], eta[4], nu, v_r, v_r_dot)
 
 
 def sat(x: float) -> float:
