@@ -7,20 +7,34 @@
   are byte-identical to this FMU's copy: pythonfmu FMUs share one interpreter, so the first import of a
   package name wins, and a silent mix of versions would be worse than a clear error.
 * ``resources/<package>/``: the core packages the slave needs (``.py`` and data files only).
-* ``resources/pythonfmu/`` and ``binaries/``: pythonfmu's runtime, as ``pythonfmu build`` lays it out.
+* ``resources/pythonfmu/`` and ``binaries/``: pythonfmu's runtime, as ``pythonfmu build`` lays it out, except
+  that on linux64 pythonfmu's library moves to ``binaries/linux64/<Model>_pythonfmu.so`` and
+  ``binaries/linux64/<Model>.so`` is our loader (``native/fmi2_python_loader.c``, compiled here with gcc). The
+  loader lets the FMU run in hosts with no Python in them: it uses the host's Python when there is one, and
+  otherwise opens the build Python's libpython with ``RTLD_GLOBAL`` (or the one ``AUVSIM_LIBPYTHON`` names),
+  then forwards every FMI call to pythonfmu's library. If no libpython can be opened, ``fmi2Instantiate`` logs
+  which Python the FMU needs and returns NULL.
+* ``resources/python_host.json``: which Python the FMU needs (version, the libpython it was built against,
+  the packages it imports) and the environment variables that steer it.
 
 The build is deterministic: zip entries sorted with a fixed timestamp, no generation date, and a GUID derived
 from the FMU's contents. Rebuilding unchanged sources gives the same bytes, so a committed FMU only changes in
-git when its sources do; :func:`stale_entries` compares a shipped FMU with a fresh build.
+git when its sources do; :func:`stale_entries` compares a shipped FMU with a fresh build. The loader is
+compiled without debug information and stripped, so gcc gives the same bytes for the same source, compiler and
+build Python; it records the build Python's libpython path, which is the same on every machine of this kind.
 """
 from __future__ import annotations
 
 import hashlib
 import importlib
 import importlib.util
+import json
+import os
 import re
 import shutil
+import subprocess
 import sys
+import sysconfig
 import tempfile
 import uuid
 import zipfile
@@ -32,8 +46,75 @@ BUNDLED_SUFFIXES = (".py", ".toml", ".json")
 _ZIP_DATE = (2020, 1, 1, 0, 0, 0)
 
 
+#: C source of the linux64 loader (see the module docstring).
+LOADER_SOURCE = Path(__file__).resolve().parent / "native" / "fmi2_python_loader.c"
+#: Packages the FMUs' Python code imports at run time, besides the standard library.
+RUNTIME_IMPORTS = ("numpy",)
+
+
 class BuildError(RuntimeError):
     """An FMU could not be built, or the built FMU does not validate."""
+
+
+@dataclass(frozen=True)
+class BuildPython:
+    """The Python an FMU is built for: a non-Python host loads this libpython."""
+
+    version: str  # "3.11"
+    soname: str  # "libpython3.11.so.1.0"
+    libpython: str  # absolute path of the shared library
+    home: str  # sys.base_prefix: the home of the interpreter started from that library
+
+    @classmethod
+    def current(cls) -> BuildPython:
+        version = f"{sys.version_info.major}.{sys.version_info.minor}"
+        soname = sysconfig.get_config_var("INSTSONAME") or f"libpython{version}.so.1.0"
+        libdir = sysconfig.get_config_var("LIBDIR") or ""
+        return cls(version, soname, os.path.join(libdir, soname), sys.base_prefix)
+
+    def host_file(self, model: str) -> bytes:
+        """``resources/python_host.json``: what a host must provide to run ``model``."""
+        info = {
+            "fmu": model,
+            "python": {"implementation": "CPython", "version": self.version, "soname": self.soname,
+                       "built_against": self.libpython, "home": self.home},
+            "imports": list(RUNTIME_IMPORTS),
+            "platforms": {"linux64": "loads in any host, with or without Python", "win64": "pythonfmu's DLL: "
+                          "needs python3.dll and the packages on the host's PATH"},
+            "environment": {
+                "AUVSIM_LIBPYTHON": "linux64, host without Python: path of the libpython to load instead of "
+                                    "built_against",
+                "PYTHONPATH": "host without Python: folders with the imports, e.g. "
+                              f"<venv>/lib/python{self.version}/site-packages",
+                "PYTHONHOME": "host without Python: the prefix of the Python to run (default: home, when "
+                              "built_against is the libpython loaded)",
+            },
+        }
+        return (json.dumps(info, indent=2) + "\n").encode("utf-8")
+
+
+def compile_python_loader(model: str, python: BuildPython | None = None) -> bytes:
+    """The loader of ``model`` for linux64, compiled with gcc against the FMI 2.0 headers fmpy ships."""
+    import fmpy
+
+    python = python or BuildPython.current()
+    gcc = shutil.which(os.environ.get("CC", "gcc"))
+    if gcc is None:
+        raise BuildError("building an FMU needs a C compiler (gcc) for its linux64 loader; none found on PATH "
+                         "(Debian: apt-get install gcc libc6-dev)")
+    headers = Path(fmpy.__file__).parent / "c-code"
+    with tempfile.TemporaryDirectory(prefix="auvcosim_loader_") as tmp:
+        out = Path(tmp) / f"{model}.so"
+        defines = {"AUVSIM_MODEL": model, "AUVSIM_PYTHON_VERSION": python.version,
+                   "AUVSIM_LIBPYTHON_PATH": python.libpython, "AUVSIM_LIBPYTHON_SONAME": python.soname,
+                   "AUVSIM_PYTHON_HOME": python.home}
+        cmd = [gcc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-s", "-Wl,-z,nodelete", f"-I{headers}",
+               *[f'-D{k}="{v}"' for k, v in defines.items()],
+               "-o", str(out), str(LOADER_SOURCE), "-ldl", "-lpthread"]
+        run = subprocess.run(cmd, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise BuildError(f"gcc could not compile the {model} loader ({' '.join(cmd)}):\n{run.stderr}")
+        return out.read_bytes()
 
 
 @dataclass(frozen=True)
@@ -108,16 +189,35 @@ def _check_loaded_packages():
             )
 
 
+def _check_imports():
+    # In a host with no Python of its own, the embedded interpreter starts from the base installation of the
+    # Python the FMU loaded (not from a virtual environment): say so when a needed package is missing.
+    for name in {imports!r}:
+        try:
+            __import__(name)
+        except ImportError as exc:
+            raise ImportError(
+                "{model} FMU: the Python running it (%s, prefix %s) cannot import %s (%s). The FMU needs Python "
+                "{python_version} with %s. In a host that is not Python, set PYTHONPATH to the site-packages "
+                "folder of an environment that has them, e.g. <venv>/lib/python{python_version}/site-packages; "
+                "see resources/python_host.json in the FMU."
+                % (sys.version.split()[0], sys.prefix, name, exc, ", ".join({imports!r}))
+            ) from exc
+
+
 _check_loaded_packages()
+_check_imports()
 
 from {module} import {cls}  # noqa: E402
 '''
 
 
-def entry_module_text(spec: FmuSpec) -> str:
+def entry_module_text(spec: FmuSpec, python: BuildPython | None = None) -> str:
     module, cls = spec.slave.split(":")
+    python = python or BuildPython.current()
     return _ENTRY_TEMPLATE.format(
-        model=spec.model, packages=spec.packages, suffixes=BUNDLED_SUFFIXES, module=module, cls=cls
+        model=spec.model, packages=spec.packages, suffixes=BUNDLED_SUFFIXES, module=module, cls=cls,
+        imports=RUNTIME_IMPORTS, python_version=python.version,
     )
 
 
@@ -186,7 +286,11 @@ def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> 
             while str(src) in sys.path:
                 sys.path.remove(str(src))
         final = dest / f"{model}.fmu"
-        _rewrite_deterministic(Path(raw), final)
+        python = BuildPython.current()
+        extra = {f"binaries/linux64/{model}.so": compile_python_loader(model, python),
+                 "resources/python_host.json": python.host_file(model)}
+        _rewrite_deterministic(Path(raw), final, extra, renames={
+            f"binaries/linux64/{model}.so": f"binaries/linux64/{model}_pythonfmu.so"})
     if validate:
         problems = validate_fmu(final)
         if problems:
@@ -195,10 +299,24 @@ def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> 
 
 
 def build_all(dest: str | Path, models: list[str] | None = None) -> list[Path]:
-    """Build the named FMUs (all by default) into ``dest``, then the paper's system as an SSP from the FMUs
-    in ``dest``."""
+    """Build the named FMUs (all by default) into ``dest``, then, from the FMUs in ``dest``, the paper's system
+    as an SSP and as one closed-loop FMU (:mod:`.container`)."""
     built = [build_fmu(m, dest) for m in (models or list(FMUS))]
-    return built + [build_paper_ssp(dest)]
+    return built + [build_paper_ssp(dest), build_closed_loop(dest)]
+
+
+def build_closed_loop(dest: str | Path) -> Path:
+    """Write ``<dest>/AUVClosedLoop.fmu`` (the paper's closed loop as one FMU) from the FMUs in ``dest``."""
+    from .container import ContainerError, build_closed_loop as build
+
+    try:
+        final = build(dest)
+    except ContainerError as exc:
+        raise BuildError(str(exc)) from exc
+    problems = validate_fmu(final)
+    if problems:
+        raise BuildError(f"{final} does not validate:\n" + "\n".join(f"  - {p}" for p in problems))
+    return final
 
 
 def build_paper_ssp(dest: str | Path) -> Path:
@@ -222,10 +340,17 @@ def validate_fmu(path: str | Path) -> list[str]:
     return list(fmpy_validate(str(path)))
 
 
-def _rewrite_deterministic(raw: Path, final: Path) -> None:
-    """Copy ``raw`` to ``final`` with sorted entries, a fixed date, no generation time and a content GUID."""
+def _rewrite_deterministic(raw: Path, final: Path, extra: dict[str, bytes] | None = None,
+                           renames: dict[str, str] | None = None) -> None:
+    """Copy ``raw`` to ``final`` with sorted entries, a fixed date, no generation time and a content GUID;
+    entries are first renamed by ``renames``, then ``extra`` entries are added (or replace existing ones)."""
     with zipfile.ZipFile(raw) as z:
         entries = {i.filename: z.read(i) for i in z.infolist() if not i.is_dir()}
+    for old, new in (renames or {}).items():
+        if old not in entries:
+            raise BuildError(f"{raw.name}: expected an entry {old!r} from pythonfmu, found {sorted(entries)}")
+        entries[new] = entries.pop(old)
+    entries.update(extra or {})
     xml = entries.pop("modelDescription.xml").decode("utf-8")
     xml = re.sub(r'\s+generationDateAndTime="[^"]*"', "", xml)
     digest = hashlib.sha256()

@@ -1,4 +1,4 @@
-"""Command line: ``auv-cosim run | compare | validate | build``."""
+"""Command line: ``auv-cosim run | compare | validate | build | interface``."""
 from __future__ import annotations
 
 import argparse
@@ -17,7 +17,9 @@ examples:
   auv-cosim run scenarios/paper.toml --set current.speed=0.1 --stop-time 60
   auv-cosim compare scenarios/paper.toml             fuzzy_smc vs smc_sign vs point, table and figure
   auv-cosim validate                                 check fmus/*.fmu and fmus/*.ssp (exit code = problems)
-  auv-cosim build                                    rebuild every FMU and the SSP into ./fmus
+  auv-cosim build                                    rebuild every FMU, the SSP and the closed-loop FMU into ./fmus
+  auv-cosim interface                                compare fmus/*.fmu with interfaces/*.txt (exit code = FMUs that differ)
+  auv-cosim interface --update                       rewrite interfaces/*.txt after an intended interface change
 """
 
 COMPARE_MODES = ("fuzzy_smc", "smc_sign", "point")
@@ -114,7 +116,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from .build import FMUS, BuildError, build_fmu, build_paper_ssp
+    from .build import FMUS, BuildError, build_closed_loop, build_fmu, build_paper_ssp
 
     models = args.only or list(FMUS)
     try:
@@ -122,10 +124,35 @@ def _cmd_build(args: argparse.Namespace) -> int:
             print(f"built {build_fmu(model, args.dest)}")
         if not args.only:
             print(f"built {build_paper_ssp(args.dest)}")
+            print(f"built {build_closed_loop(args.dest)}")
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     return 0
+
+
+def _cmd_interface(args: argparse.Namespace) -> int:
+    from .interface import fmus_in, interface_diff, update_interfaces
+
+    fmus = fmus_in(args.fmus or [Path("fmus")])
+    if args.update:
+        changed = update_interfaces(fmus, args.dir)
+        for path in changed:
+            print(f"wrote {path}")
+        print(f"{len(changed)} of {len(fmus)} interface file(s) changed")
+        return 0
+    differing = 0
+    for fmu in fmus:
+        diff = interface_diff(fmu, args.dir)
+        if diff:
+            differing += 1
+            sys.stdout.writelines(diff)
+    if differing:
+        print(f"{differing} FMU interface(s) differ from {args.dir}: if the change is intended, run "
+              "`auv-cosim interface --update` and commit the files")
+    else:
+        print(f"{len(fmus)} FMU interface(s) match {args.dir}")
+    return min(differing, 255)
 
 
 def _scenario_args(p: argparse.ArgumentParser) -> None:
@@ -173,12 +200,27 @@ def make_parser() -> argparse.ArgumentParser:
     v.add_argument("paths", nargs="*", type=Path, help=".fmu, .ssp, .toml files or folders (default: fmus/)")
     v.set_defaults(func=_cmd_validate)
 
-    b = sub.add_parser("build", help="build the FMUs and the paper's SSP with pythonfmu",
-                       description="Build the FMUs reproducibly, check each with fmpy validate, write the SSP.")
+    b = sub.add_parser("build", help="build the FMUs, the paper's SSP and the closed-loop FMU",
+                       description="Build the FMUs reproducibly with pythonfmu, check each with fmpy validate, "
+                                   "write the SSP and AUVClosedLoop.fmu (the paper's closed loop as one FMU).")
     b.add_argument("-d", "--dest", type=Path, default=Path("fmus"), help="output folder (default: ./fmus)")
     b.add_argument("--only", nargs="+", choices=sorted(FMUS), metavar="FMU",
-                   help=f"build only these FMUs ({', '.join(sorted(FMUS))}); the SSP is not rewritten")
+                   help=f"build only these FMUs ({', '.join(sorted(FMUS))}); the SSP and AUVClosedLoop.fmu are "
+                        "not rewritten")
     b.set_defaults(func=_cmd_build)
+
+    i = sub.add_parser(
+        "interface", help="compare each FMU's interface with its committed interface file, or --update them",
+        description="Compare the interface of each FMU (every variable's name, type, causality, variability, "
+                    "initial, unit and start value, and the FMU's capabilities) with its committed file "
+                    "<dir>/<Model>.txt and print a diff; the exit code is the number of FMUs that differ. "
+                    "With --update, rewrite the files instead (after an intended change; commit them).",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    i.add_argument("fmus", nargs="*", type=Path, help=".fmu files or folders (default: fmus/)")
+    i.add_argument("--dir", type=Path, default=Path("interfaces"),
+                   help="folder of the interface files (default: ./interfaces)")
+    i.add_argument("--update", action="store_true", help="rewrite the interface files from the FMUs")
+    i.set_defaults(func=_cmd_interface)
     return parser
 
 

@@ -3,9 +3,11 @@ parameter values in ``resources/<system>.ssv``.
 
 The SSD lists, per component, a connector for every input and output of its FMU and for every parameter the
 SSV sets, each with its type and unit; the SSD's ``Units`` section repeats the FMUs' unit definitions. The
-parameter values are bound once at system level (names ``component.variable``), which is the form that
-``fmpy.ssp.simulate_ssp(parameter_set=...)`` and libcosim read. Written files are checked against the SSP 1.0
-schemas fmpy ships, and the zip is reproducible (sorted entries, fixed timestamp).
+parameter values are bound at system level (names ``component.variable``, the form this module and
+``fmpy.ssp.simulate_ssp(parameter_set=read_ssv(...))`` read) and, with the same values, at component level
+(``resources/<system>.<component>.ssv``, names ``variable``), the only form libcosim reads: libcosim ignores a
+system-level binding and would run every FMU with its default parameters. Written files are checked against
+the SSP 1.0 schemas fmpy ships, and the zip is reproducible (sorted entries, fixed timestamp).
 """
 from __future__ import annotations
 
@@ -67,6 +69,7 @@ def write_ssp(spec: SystemSpec, fmus: dict[str, Path], path: str | Path) -> Path
     elements = ET.SubElement(system, _q("ssd", "Elements"))
     units_used: dict[str, object] = {}
     kinds: dict[str, str] = {}
+    component_sets: dict[str, ET.Element] = {}
     for comp in spec.components:
         md = descriptions[comp.name]
         element = ET.SubElement(elements, _q("ssd", "Component"),
@@ -83,6 +86,13 @@ def write_ssp(spec: SystemSpec, fmus: dict[str, Path], path: str | Path) -> Path
                 attrib["unit"] = v.unit
                 units_used[v.unit] = next((u for u in md.unitDefinitions if u.name == v.unit), None)
             ET.SubElement(connector, _q("ssc", v.type if v.type != "Enumeration" else "Integer"), attrib)
+        own = {k.split(".", 1)[1]: v for k, v in spec.parameters.items() if k.split(".", 1)[0] == comp.name}
+        if own:
+            comp_ssv = f"resources/{spec.name}.{comp.name}.ssv"
+            comp_bindings = ET.SubElement(element, _q("ssd", "ParameterBindings"))
+            ET.SubElement(comp_bindings, _q("ssd", "ParameterBinding"), {"source": comp_ssv})
+            component_sets[comp_ssv] = _parameter_set(f"{spec.name}.{comp.name}", own,
+                                                      {n: kinds.get(f"{comp.name}.{n}", "Real") for n in own})
     if spec.connections:
         connections = ET.SubElement(system, _q("ssd", "Connections"))
         for c in spec.connections:
@@ -110,21 +120,18 @@ def write_ssp(spec: SystemSpec, fmus: dict[str, Path], path: str | Path) -> Path
     unknown = sorted(k for k in spec.parameters if k not in kinds)
     if unknown:
         raise SystemFileError([f"parameter {k!r} is not a variable of its component" for k in unknown], str(path))
-    pset = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": spec.name})
-    params = ET.SubElement(pset, _q("ssv", "Parameters"))
-    for key, value in spec.parameters.items():
-        kind = kinds[key]
-        p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": key})
-        ET.SubElement(p, _q("ssv", kind), {"value": _literal(value, kind)})
+    pset = _parameter_set(spec.name, spec.parameters, kinds)
 
     files = {
         "SystemStructure.ssd": _xml_bytes(root),
         ssv_name: _xml_bytes(pset),
+        **{name: _xml_bytes(ps) for name, ps in component_sets.items()},
     }
     for comp in spec.components:
         files[comp.source] = Path(fmus[comp.source]).read_bytes()
     _validate_xml(files["SystemStructure.ssd"], "SystemStructureDescription.xsd", path)
-    _validate_xml(files[ssv_name], "SystemStructureParameterValues.xsd", path)
+    for name in [ssv_name, *component_sets]:
+        _validate_xml(files[name], "SystemStructureParameterValues.xsd", path)
     path.parent.mkdir(parents=True, exist_ok=True)
     part = path.with_suffix(path.suffix + ".part")
     with zipfile.ZipFile(part, "w", compression=zipfile.ZIP_DEFLATED) as z:
@@ -135,6 +142,16 @@ def write_ssp(spec: SystemSpec, fmus: dict[str, Path], path: str | Path) -> Path
             z.writestr(info, files[name])
     part.replace(path)
     return path
+
+
+def _parameter_set(name: str, values: dict[str, Value], kinds: dict[str, str]) -> ET.Element:
+    pset = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": name})
+    params = ET.SubElement(pset, _q("ssv", "Parameters"))
+    for key, value in values.items():
+        kind = kinds[key]
+        p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": key})
+        ET.SubElement(p, _q("ssv", kind), {"value": _literal(value, kind)})
+    return pset
 
 
 def _xml_bytes(root: ET.Element) -> bytes:

@@ -1,0 +1,235 @@
+/*
+ * fmi2_python_loader.c: the linux64 binary of our pythonfmu FMUs, so that they load in hosts with no
+ * Python in them (a C program, the cosim CLI, ...) as well as in Python hosts (fmpy, libcosimpy).
+ *
+ * pythonfmu 0.7.0's binary (shipped next to this one as <Model>_pythonfmu.so) does not link libpython: in a
+ * process without Python it fails to load with "undefined symbol: _Py_NoneStruct". And libpython must be in
+ * the *global* symbol scope, or the interpreter's own extension modules (math, numpy) cannot find its
+ * symbols once a host has opened the FMU with RTLD_LOCAL, as most hosts do.
+ *
+ * This library exports the FMI 2.0 co-simulation functions. At the first fmi2Instantiate it:
+ *   1. uses the Python already in the process, if there is one (a Python host): nothing is loaded;
+ *   2. otherwise opens the libpython named by the environment variable AUVSIM_LIBPYTHON, or else the one the
+ *      FMU was built with (AUVSIM_LIBPYTHON_PATH below), or else the same soname from the library search
+ *      path, with RTLD_NOW | RTLD_GLOBAL. When it opened the build Python's own library and PYTHONHOME is not
+ *      set, it sets the interpreter's home to that Python's prefix (AUVSIM_PYTHON_HOME) with
+ *      Py_SetPythonHome: an embedded interpreter otherwise derives its prefix from the first "python3" on
+ *      PATH, which may be another installation whose standard library does not match this libpython;
+ *   3. opens pythonfmu's binary from its own folder with RTLD_LOCAL and forwards every call to it.
+ * If no suitable libpython can be opened, fmi2Instantiate logs which Python the FMU needs and why loading
+ * failed, and returns NULL.
+ *
+ * It also works around a use-after-free in pythonfmu 0.7.0 at process exit. pythonfmu keeps its interpreter
+ * state in a global std::shared_ptr; the shared_ptr's destructor (an exit handler registered when the library
+ * is loaded) frees the state, and then the library's destructor function finalizePythonInterpreter() resets
+ * the same, already destroyed shared_ptr and decrements a counter inside the freed block. Depending on what
+ * the allocator put there, the host then aborts at exit ("free(): corrupted unsorted chunks", seen in a C
+ * host here; PythonFMU issue #228 reports the same message). The loader calls finalizePythonInterpreter()
+ * itself from an exit handler registered after pythonfmu's library is loaded, so it runs first, while the
+ * state is alive, and leaves a null pointer for the two later calls. The loader is linked with -z nodelete:
+ * a host that unloads and reloads the FMU keeps pythonfmu's interpreter (a second Py_Initialize after
+ * Py_Finalize crashes numpy), and the handler runs at exit only. The build (auv_cosim/build.py) compiles this file with gcc and defines:
+ *   AUVSIM_MODEL            model identifier, e.g. "AUVPlant"
+ *   AUVSIM_PYTHON_VERSION   e.g. "3.11"
+ *   AUVSIM_LIBPYTHON_PATH   the build Python's shared library, e.g. ".../lib/libpython3.11.so.1.0"
+ *   AUVSIM_LIBPYTHON_SONAME e.g. "libpython3.11.so.1.0"
+ *   AUVSIM_PYTHON_HOME      the build Python's sys.base_prefix
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <wchar.h>
+
+#include "fmi2Functions.h"
+
+#if !defined(AUVSIM_MODEL) || !defined(AUVSIM_PYTHON_VERSION) || !defined(AUVSIM_LIBPYTHON_PATH) || \
+    !defined(AUVSIM_LIBPYTHON_SONAME) || !defined(AUVSIM_PYTHON_HOME)
+#error "define AUVSIM_MODEL, AUVSIM_PYTHON_VERSION, AUVSIM_LIBPYTHON_PATH, AUVSIM_LIBPYTHON_SONAME, AUVSIM_PYTHON_HOME"
+#endif
+
+#define REAL_BINARY AUVSIM_MODEL "_pythonfmu.so"
+
+#define FMI2_FUNCTIONS(X)                                                                                    \
+    X(SetDebugLogging) X(Instantiate) X(FreeInstance) X(SetupExperiment) X(EnterInitializationMode)          \
+    X(ExitInitializationMode) X(Terminate) X(Reset) X(GetReal) X(GetInteger) X(GetBoolean) X(GetString)      \
+    X(SetReal) X(SetInteger) X(SetBoolean) X(SetString) X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate)         \
+    X(SerializedFMUstateSize) X(SerializeFMUstate) X(DeSerializeFMUstate) X(GetDirectionalDerivative)       \
+    X(SetRealInputDerivatives) X(GetRealOutputDerivatives) X(DoStep) X(CancelStep) X(GetStatus)             \
+    X(GetRealStatus) X(GetIntegerStatus) X(GetBooleanStatus) X(GetStringStatus)
+
+static struct {
+#define FIELD(name) fmi2##name##TYPE *name;
+    FMI2_FUNCTIONS(FIELD)
+#undef FIELD
+} real;
+
+static void (*real_finalize)(void) = NULL;
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static int loaded = 0;
+static char load_error[8192];
+
+static const char *python_in_process(void) {
+    /* A Python host, or a libpython some earlier library opened (promoted to the global scope here). */
+    if (dlopen(AUVSIM_LIBPYTHON_SONAME, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL) != NULL)
+        return AUVSIM_LIBPYTHON_SONAME " (already loaded)";
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL)
+        return "the host's Python";
+    return NULL;
+}
+
+static void set_home(void *python) {
+    static wchar_t home[4096];
+    void (*set_python_home)(const wchar_t *) = (void (*)(const wchar_t *))dlsym(python, "Py_SetPythonHome");
+    const char *user_home = getenv("PYTHONHOME");
+    if (set_python_home == NULL || (user_home != NULL && user_home[0] != '\0'))
+        return;
+    if (mbstowcs(home, AUVSIM_PYTHON_HOME, sizeof home / sizeof home[0] - 1) == (size_t)-1)
+        return;
+    set_python_home(home);
+}
+
+static int open_python(void) {
+    const char *env = getenv("AUVSIM_LIBPYTHON");
+    void *python;
+    char first_error[768] = "";
+    if (python_in_process() != NULL)
+        return 1;
+    if (env != NULL && env[0] != '\0') {
+        if (dlopen(env, RTLD_NOW | RTLD_GLOBAL) != NULL)
+            return 1;
+        snprintf(load_error, sizeof load_error,
+                 "%s FMU: this FMU needs CPython %s (libpython %s). AUVSIM_LIBPYTHON=%s cannot be loaded: %s",
+                 AUVSIM_MODEL, AUVSIM_PYTHON_VERSION, AUVSIM_LIBPYTHON_SONAME, env, dlerror());
+        return 0;
+    }
+    if ((python = dlopen(AUVSIM_LIBPYTHON_PATH, RTLD_NOW | RTLD_GLOBAL)) != NULL) {
+        set_home(python);
+        return 1;
+    }
+    snprintf(first_error, sizeof first_error, "%s", dlerror());
+    if (dlopen(AUVSIM_LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL) != NULL)
+        return 1;
+    snprintf(load_error, sizeof load_error,
+             "%s FMU: this FMU needs CPython %s with numpy (it was built against %s). Neither that file nor %s "
+             "on the library search path can be loaded (%s; %s). Install Python %s built as a shared library, "
+             "or set AUVSIM_LIBPYTHON to the path of its %s.",
+             AUVSIM_MODEL, AUVSIM_PYTHON_VERSION, AUVSIM_LIBPYTHON_PATH, AUVSIM_LIBPYTHON_SONAME, first_error,
+             dlerror(), AUVSIM_PYTHON_VERSION, AUVSIM_LIBPYTHON_SONAME);
+    return 0;
+}
+
+static void finalize_at_exit(void) {
+    if (real_finalize != NULL)
+        real_finalize();
+}
+
+static void load(void) {
+    Dl_info self;
+    char path[4096];
+    void *handle;
+    const char *slash;
+    if (!open_python())
+        return;
+    if (dladdr((void *)&load, &self) == 0 || self.dli_fname == NULL || (slash = strrchr(self.dli_fname, '/')) == NULL) {
+        snprintf(load_error, sizeof load_error, "%s FMU: cannot find the folder of its own binary", AUVSIM_MODEL);
+        return;
+    }
+    snprintf(path, sizeof path, "%.*s/%s", (int)(slash - self.dli_fname), self.dli_fname, REAL_BINARY);
+    handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (handle == NULL) {
+        snprintf(load_error, sizeof load_error, "%s FMU: cannot load %s: %s", AUVSIM_MODEL, path, dlerror());
+        return;
+    }
+#define RESOLVE(name)                                                                                         \
+    if ((real.name = (fmi2##name##TYPE *)dlsym(handle, "fmi2" #name)) == NULL) {                             \
+        snprintf(load_error, sizeof load_error, "%s FMU: %s has no fmi2" #name, AUVSIM_MODEL, path);          \
+        return;                                                                                               \
+    }
+    FMI2_FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    real_finalize = (void (*)(void))dlsym(handle, "finalizePythonInterpreter");
+    if (real_finalize != NULL)
+        atexit(finalize_at_exit);
+    loaded = 1;
+}
+
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                          fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                          fmi2Boolean loggingOn) {
+    pthread_once(&load_once, load);
+    if (!loaded) {
+        if (functions != NULL && functions->logger != NULL)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal", "%s",
+                              load_error);
+        else
+            fprintf(stderr, "%s\n", load_error);
+        return NULL;
+    }
+    return real.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
+}
+
+/* Every other function: an instance exists only if loading succeeded, so `real` is complete. */
+#define FORWARD(ret, name, params, args) \
+    FMI2_Export ret fmi2##name params { return real.name args; }
+
+FORWARD(fmi2Status, SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]),
+        (c, on, n, cats))
+FMI2_Export void fmi2FreeInstance(fmi2Component c) {
+    if (loaded)
+        real.FreeInstance(c);
+}
+FORWARD(fmi2Status, SetupExperiment,
+        (fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start, fmi2Boolean stopDef, fmi2Real stop),
+        (c, tolDef, tol, start, stopDef, stop))
+FORWARD(fmi2Status, EnterInitializationMode, (fmi2Component c), (c))
+FORWARD(fmi2Status, ExitInitializationMode, (fmi2Component c), (c))
+FORWARD(fmi2Status, Terminate, (fmi2Component c), (c))
+FORWARD(fmi2Status, Reset, (fmi2Component c), (c))
+FORWARD(fmi2Status, GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
+FORWARD(fmi2Status, GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
+        (c, vr, n, v))
+FORWARD(fmi2Status, GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),
+        (c, vr, n, v))
+FORWARD(fmi2Status, GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),
+        (c, vr, n, v))
+FORWARD(fmi2Status, SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
+        (c, vr, n, v))
+FORWARD(fmi2Status, SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]),
+        (c, vr, n, v))
+FORWARD(fmi2Status, SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]),
+        (c, vr, n, v))
+FORWARD(fmi2Status, SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),
+        (c, vr, n, v))
+FORWARD(fmi2Status, GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD(fmi2Status, SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
+FORWARD(fmi2Status, FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD(fmi2Status, SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
+FORWARD(fmi2Status, SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte bytes[], size_t size),
+        (c, s, bytes, size))
+FORWARD(fmi2Status, DeSerializeFMUstate,
+        (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *s), (c, bytes, size, s))
+FORWARD(fmi2Status, GetDirectionalDerivative,
+        (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz,
+         const fmi2Real dv[], fmi2Real dz[]),
+        (c, u, nu, z, nz, dv, dz))
+FORWARD(fmi2Status, SetRealInputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], const fmi2Real v[]),
+        (c, vr, n, order, v))
+FORWARD(fmi2Status, GetRealOutputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], fmi2Real v[]),
+        (c, vr, n, order, v))
+FORWARD(fmi2Status, DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (c, t, h, noSetPrior))
+FORWARD(fmi2Status, CancelStep, (fmi2Component c), (c))
+FORWARD(fmi2Status, GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *v), (c, s, v))
+FORWARD(fmi2Status, GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *v), (c, s, v))
+FORWARD(fmi2Status, GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *v), (c, s, v))
+FORWARD(fmi2Status, GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v), (c, s, v))
+FORWARD(fmi2Status, GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *v), (c, s, v))
