@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .results import read_results  # noqa: E402
+from .results import iter_results  # noqa: E402
 
 _V = range(1, 7)
 _COLUMNS = (
@@ -27,9 +27,16 @@ _MAX_POINTS = 4000
 
 
 def _load(csv: Path) -> np.ndarray:
-    data = read_results(csv, _COLUMNS)
-    step = max(1, len(data) // _MAX_POINTS)  # long runs: plot a decimated copy
-    return data[::step]
+    """The columns the figures need, decimated to about ``_MAX_POINTS`` rows (read a chunk at a time, so a
+    long run's file never has to fit in memory)."""
+    with open(csv, encoding="utf-8") as f:
+        rows = sum(1 for _ in f) - 1
+    step = max(1, rows // _MAX_POINTS)
+    parts, offset = [], 0
+    for chunk in iter_results(csv, _COLUMNS, chunk_rows=step * 1000):
+        parts.append(chunk[(-offset) % step::step])
+        offset += len(chunk)
+    return np.concatenate(parts)
 
 
 def _xyz(d: np.ndarray, prefix: str) -> np.ndarray:

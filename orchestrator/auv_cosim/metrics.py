@@ -138,3 +138,102 @@ def summarize(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> di
         "chattering_index_after_entry": None if i is None else chattering_index(result, t_enter),
         "max_abs_tau": max_abs_tau(result),
     }
+
+
+#: Every recorded column the metrics read.
+REQUIRED_COLUMNS: tuple[str, ...] = _POS + _POS_D + _ATT + _ATT_D + _TAU + _NU
+
+
+class StreamingSummary:
+    """The metrics of :func:`summarize`, accumulated over consecutive chunks of rows.
+
+    A results file is read a chunk at a time (:func:`summarize_csv`), so the memory a summary needs does not
+    grow with the length of the run. The definitions are those of the functions above; a test checks that
+    any chunking gives :func:`summarize`'s result.
+    """
+
+    def __init__(self, kappa_r: float, tolerance: float = 0.01):
+        self.kappa_r, self.tolerance = float(kappa_r), float(tolerance)
+        self.t_first: float | None = None
+        self.t_last = 0.0
+        self.prev_tau: np.ndarray | None = None
+        self.t_enter: float | None = None
+        self.n_after = self.n_within = self.n_strict = 0
+        self.max_d_after = self.max_att_after = 0.0
+        self.final_d = math.nan
+        self.energy = self.energy_after = self.work = self.tv = self.tv_after = 0.0
+        self.max_tau = np.zeros(6)
+
+    def update(self, chunk: np.ndarray) -> None:
+        if len(chunk) == 0:
+            return
+        t = chunk["time"]
+        tau = _columns(chunk, _TAU)
+        d = distance_to_centre(chunk)
+        att = np.max(np.abs(attitude_error(chunk)), axis=1)
+        if self.t_first is None:
+            self.t_first = float(t[0])
+            dt = np.concatenate([[0.0], np.diff(t)])
+            dtau = np.concatenate([np.zeros((1, 6)), np.diff(tau, axis=0)])
+        else:
+            dt = np.diff(np.concatenate([[self.t_last], t]))
+            dtau = np.diff(np.vstack([self.prev_tau, tau]), axis=0)
+        power = np.sum(tau**2, axis=1) * dt
+        variation = np.sum(np.abs(dtau), axis=1)
+        self.energy += float(np.sum(power))
+        self.work += float(np.sum(np.abs(np.sum(tau * _columns(chunk, _NU), axis=1)) * dt))
+        self.tv += float(np.sum(variation))
+        self.max_tau = np.maximum(self.max_tau, np.max(np.abs(tau), axis=0))
+        start = 0
+        if self.t_enter is None:
+            hits = np.flatnonzero(d <= self.kappa_r)
+            if hits.size:
+                start = int(hits[0])
+                self.t_enter = float(t[start])
+                # the entry row's own interval and jump lie before the entry
+                power, variation = power.copy(), variation.copy()
+                power[start] = variation[start] = 0.0
+        if self.t_enter is not None:
+            after = d[start:]
+            self.n_after += after.size
+            self.n_within += int(np.sum(after <= self.kappa_r + self.tolerance))
+            self.n_strict += int(np.sum(after < self.kappa_r))
+            self.max_d_after = max(self.max_d_after, float(np.max(after)))
+            self.max_att_after = max(self.max_att_after, float(np.max(att[start:])))
+            self.energy_after += float(np.sum(power[start:]))
+            self.tv_after += float(np.sum(variation[start:]))
+        self.t_last = float(t[-1])
+        self.prev_tau = tau[-1:]
+        self.final_d = float(d[-1])
+
+    def result(self) -> dict[str, Any]:
+        entered = self.t_enter is not None
+        duration = self.t_last - (self.t_first or 0.0)
+        after = self.t_last - self.t_enter if entered else 0.0
+        return {
+            "kappa_r": self.kappa_r,
+            "tolerance": self.tolerance,
+            "duration": duration,
+            "time_to_enter": self.t_enter,
+            "fraction_within_tolerance": self.n_within / self.n_after if entered else 0.0,
+            "fraction_strictly_inside": self.n_strict / self.n_after if entered else 0.0,
+            "max_distance_after_entry": self.max_d_after if entered else None,
+            "final_distance": self.final_d,
+            "max_attitude_error_after_entry": self.max_att_after if entered else None,
+            "control_energy": self.energy,
+            "control_energy_after_entry": self.energy_after if entered else None,
+            "mechanical_work": self.work,
+            "chattering_index": self.tv / duration if duration > 0 else 0.0,
+            "chattering_index_after_entry": (self.tv_after / after if after > 0 else 0.0) if entered else None,
+            "max_abs_tau": self.max_tau.tolist(),
+        }
+
+
+def summarize_csv(path: Any, kappa_r: float, tolerance: float = 0.01, chunk_rows: int = 20000) -> dict[str, Any]:
+    """:func:`summarize` of a results CSV, read ``chunk_rows`` rows at a time (memory flat in run length)."""
+    from .results import iter_results
+
+    acc = StreamingSummary(kappa_r, tolerance)
+    for chunk in iter_results(path, REQUIRED_COLUMNS, chunk_rows):
+        acc.update(chunk)
+    return acc.result()

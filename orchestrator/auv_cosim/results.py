@@ -7,6 +7,7 @@ written, so a crash or Ctrl-C leaves every completed step on disk.
 """
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -108,6 +109,13 @@ def read_results(path: str | Path, columns: Sequence[str] | None = None) -> np.n
 
     A last line cut short by a crash is ignored, so a killed run's file reads back to its last whole row.
     """
+    chunks = list(iter_results(path, columns))
+    return np.concatenate(chunks) if len(chunks) > 1 else chunks[0]
+
+
+def iter_results(path: str | Path, columns: Sequence[str] | None = None, chunk_rows: int = 50_000):
+    """Yield a results CSV as structured arrays of at most ``chunk_rows`` rows (at least one, maybe empty),
+    so a long run can be processed in constant memory. Stops at a line cut short by a crash."""
     path = Path(path)
     with open(path, encoding="utf-8") as f:
         header = [h.strip('"') for h in f.readline().rstrip("\n").split(",")]
@@ -116,16 +124,30 @@ def read_results(path: str | Path, columns: Sequence[str] | None = None) -> np.n
         if missing:
             raise KeyError(f"{path.name} has no columns {missing}; it has {len(header)} columns")
         idx = [header.index(c) for c in wanted]
-        rows = []
-        for line in f:
-            if not line.endswith("\n"):
-                break  # a partial last line
-            fields = line.rstrip("\n").split(",")
-            if len(fields) != len(header):
+        dtype = [(c, np.float64) for c in wanted]
+        width = len(header)
+        yielded = False
+        while True:
+            lines = list(itertools.islice(f, chunk_rows))
+            whole = len(lines)
+            for i, line in enumerate(lines):
+                if not line.endswith("\n") or line.count(",") != width - 1:
+                    whole = i  # a partial line: the end of what the run completed
+                    break
+            if whole:
+                try:
+                    block = np.loadtxt(lines[:whole], delimiter=",", usecols=idx, ndmin=2)
+                except ValueError:  # booleans written as True/False by other tools
+                    block = np.loadtxt(lines[:whole], delimiter=",", usecols=idx, ndmin=2, converters=_number)
+                out = np.zeros(whole, dtype=dtype)
+                for j, c in enumerate(wanted):
+                    out[c] = block[:, j]
+                yielded = True
+                yield out
+            if whole < len(lines) or len(lines) < chunk_rows:
                 break
-            rows.append(tuple(_number(fields[i]) for i in idx))
-    return np.array(rows, dtype=[(c, np.float64) for c in wanted]) if rows else np.zeros(
-        0, dtype=[(c, np.float64) for c in wanted])
+        if not yielded:
+            yield np.zeros(0, dtype=dtype)
 
 
 def _number(text: str) -> float:
@@ -134,6 +156,7 @@ def _number(text: str) -> float:
     if text == "False":
         return 0.0
     return float(text)
+
 
 
 def write_json(path: str | Path, data: dict[str, Any]) -> Path:

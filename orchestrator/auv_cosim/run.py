@@ -23,20 +23,12 @@ from . import __version__
 from .checkpoint import Checkpoint, load_checkpoint, steps_of
 from .errors import StepError
 from .master import Master, RunReport, RunSettings
-from .results import CsvPipe, CsvStream, read_results, write_json
+from .results import CsvPipe, CsvStream, write_json
 from .scenario import Scenario
 from .ssp import read_ssp
 from .wiring import Wiring, check_system, load_components
 
 log = logging.getLogger("auv_cosim.run")
-
-_V = [f"[{i}]" for i in range(1, 7)]
-#: The recorded signals the region-tracking metrics read.
-METRIC_COLUMNS = (
-    [f"plant.eta{i}" for i in _V] + [f"controller.eta_d{i}" for i in _V]
-    + [f"plant.tau_applied{i}" for i in _V] + [f"plant.nu{i}" for i in _V]
-)
-
 
 @dataclass
 class RunResult:
@@ -171,18 +163,18 @@ def _kappa_r(wiring: Wiring) -> float | None:
 
 
 def _metrics(csv_path: Path, wiring: Wiring) -> dict[str, Any]:
-    """The region-tracking metrics, when the system has the paper's signals (else an empty dict)."""
+    """The region-tracking metrics, read from the CSV a chunk at a time, when the system has the paper's
+    signals (else an empty dict)."""
     from . import metrics
 
     kappa_r = _kappa_r(wiring)
     if kappa_r is None:
         return {}
     try:
-        data = read_results(csv_path, METRIC_COLUMNS)
+        return metrics.summarize_csv(csv_path, kappa_r=kappa_r)
     except KeyError as exc:
         log.info("no region-tracking metrics: %s", exc)
         return {}
-    return metrics.summarize(data, kappa_r=kappa_r)
 
 
 def summary_of(result: RunResult, wiring: Wiring) -> dict[str, Any]:

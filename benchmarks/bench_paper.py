@@ -1,0 +1,77 @@
+"""The paper's scenario end to end (120 s at 0.01 s), four ways, side by side.
+
+    .venv/bin/python benchmarks/bench_paper.py [--repeat 3] [--stop-time 120]
+
+* plain loop: the plant, current and controller cores in one Python loop, no FMI (the floor of this design);
+* auv-cosim: our orchestrator on ``fmus/AUVRegionTracking.ssp``: reading the SSP, checking the wiring,
+  instantiating, stepping, streaming the CSV, the metrics and the summary (figures off);
+* fmpy.ssp: ``fmpy.ssp.simulate_ssp`` on the same ``.ssp``;
+* libcosim: ``libcosimpy`` on the same ``.ssp``.
+
+Each measurement runs in a fresh Python process (pythonfmu FMUs share one interpreter per process), and times
+only the run, not the interpreter's start. The best of ``--repeat`` runs is reported.
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+
+from _common import PAPER_SCENARIO, REPO, table
+
+SSP = REPO / "fmus" / "AUVRegionTracking.ssp"
+
+_CODE = {
+    "plain loop": """
+from auv_cosim.plain_loop import run_plain_loop
+t = time.perf_counter(); run_plain_loop(stop_time=STOP); wall = time.perf_counter() - t
+""",
+    "auv-cosim": """
+from auv_cosim.run import run_scenario
+from auv_cosim.scenario import load_scenario
+s = load_scenario(SCENARIO, stop_time=STOP, progress=False)
+t = time.perf_counter(); run_scenario(s, output_dir=OUT, figures=False); wall = time.perf_counter() - t
+""",
+    "fmpy.ssp": """
+from auv_cosim.engines import run_fmpy_ssp
+t = time.perf_counter(); run_fmpy_ssp(SSP, STOP, 0.01); wall = time.perf_counter() - t
+""",
+    "libcosim": """
+from auv_cosim.engines import run_libcosim
+t = time.perf_counter(); run_libcosim(SSP, STOP, 0.01); wall = time.perf_counter() - t
+""",
+}
+
+
+def measure(name: str, stop: float) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        code = (f"import time, json\nSTOP = {stop!r}\nSCENARIO = {str(PAPER_SCENARIO)!r}\nSSP = {str(SSP)!r}\n"
+                f"OUT = {out!r}\n" + _CODE[name] + "print(json.dumps(wall))")
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
+    if run.returncode != 0:
+        raise RuntimeError(f"{name} failed:\n{run.stderr[-3000:]}")
+    return float(run.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stop-time", type=float, default=120.0)
+    ap.add_argument("--only", nargs="+", choices=list(_CODE))
+    args = ap.parse_args(argv)
+    names = args.only or list(_CODE)
+    walls = {n: min(measure(n, args.stop_time) for _ in range(args.repeat)) for n in names}
+    floor = walls.get("plain loop")
+    ours = walls.get("auv-cosim")
+    rows = []
+    for n in names:
+        w = walls[n]
+        rows.append([n, f"{w:.2f}", f"{args.stop_time / w:.0f}x",
+                     f"{w / floor:.2f}" if floor else "-", f"{w / ours:.2f}" if ours else "-"])
+    print(f"paper scenario, {args.stop_time:g} s simulated at 0.01 s, best of {args.repeat}")
+    print(table(["engine", "wall time [s]", "real-time factor", "vs plain loop", "vs auv-cosim"], rows))
+
+
+if __name__ == "__main__":
+    main()

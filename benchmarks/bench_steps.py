@@ -1,0 +1,120 @@
+"""Per-step cost of the paper's scenario, piece by piece (microseconds per 10 ms communication step).
+
+    .venv/bin/python benchmarks/bench_steps.py
+
+Cores: the plant's RK4 step, the controller's sample (and its fuzzy inference alone), the current's step.
+FMUs: for each FMU, its set-inputs, doStep and get-outputs calls through the master's batches; the FMI
+overhead is the doStep time minus the core's time. The master's own bookkeeping is a whole run's time per step
+minus everything measured above; result writing is one CSV row, formatted in-process and through the pipe.
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+
+from _common import PAPER_SCENARIO, per_call_us, table
+
+from auv_cosim.master import Master
+from auv_cosim.results import CsvPipe, CsvStream
+from auv_cosim.run import prepare, settings_of
+from auv_cosim.scenario import load_scenario
+from auvsim_control.controller import Controller, ControllerParameters
+from auvsim_current.current import CurrentModel, CurrentParameters
+from auvsim_vehicle import VehicleModel, builtin
+
+N = 3000
+
+
+def cores() -> list[list[object]]:
+    vehicle = builtin("odin_like")
+    model = VehicleModel(vehicle)
+    x = [0.5, 0.1, -0.4, 0.02, -0.01, 0.1, 0.2, 0.05, -0.03, 0.01, 0.02, -0.01]
+    tau, vc = [10.0, 2.0, -3.0, 0.1, 0.2, 0.3], [0.0, 0.04, 0.0]
+    rows = [["plant core: RK4 step (1 sub-step)", f"{per_call_us(lambda: model.rk4_step(x, tau, vc, 0.01, 1), N):.1f}"]]
+    ctrl = Controller(ControllerParameters(), vehicle)
+    eta, nu = x[:6], x[6:]
+    k = [0]
+
+    def sample() -> None:
+        k[0] += 1
+        ctrl.sample(k[0] * 0.01, eta, nu)
+
+    rows.append(["controller core: one sample (fuzzy_smc)", f"{per_call_us(sample, N):.1f}"])
+    s, s_dot = [0.05, -0.02, 0.01, 0.005, -0.003, 0.002], [0.1, 0.2, -0.1, 0.05, 0.0, -0.02]
+    rows.append(["  of which fuzzy inference (6 DOFs)", f"{per_call_us(lambda: ctrl.fuzzy.gain(s, s_dot), N):.1f}"])
+    cur = CurrentModel(CurrentParameters(speed=0.04, direction=math.pi / 2))
+    rows.append(["current core: constant, one step", f"{per_call_us(lambda: (cur.advance(0.01), cur.velocity()), N):.1f}"])
+    gm = CurrentModel(CurrentParameters(mode="gauss_markov", speed=0.04, sigma=0.01, seed=1))
+    rows.append(["current core: Gauss-Markov, one step", f"{per_call_us(lambda: (gm.advance(0.01), gm.velocity()), N):.1f}"])
+    return rows
+
+
+def fmus() -> tuple[list[list[object]], float]:
+    scenario = load_scenario(PAPER_SCENARIO, progress=False)
+    master = Master(prepare(scenario, Path(tempfile.mkdtemp())), settings_of(scenario))
+    master.setup()
+    master._row_layout()
+    rows, total = [], 0.0
+    k = [0]
+    for inst in master.instances:
+        def step(inst=inst) -> None:
+            k[0] += 1
+            master._step(inst, k[0] * 0.01, 0.01)
+
+        n_in = sum(len(src) for _, src in inst.inputs.values())
+        n_out = sum(len(v[0]) for v in inst.outputs.values())
+        t_set = per_call_us(inst.set_inputs, N)
+        t_step = per_call_us(step, N)
+        t_get = per_call_us(inst.read_outputs, N)
+        total += t_set + t_step + t_get
+        rows.append([f"{inst.name}: set {n_in} inputs / doStep / get {n_out} outputs",
+                     f"{t_set:.1f} / {t_step:.1f} / {t_get:.1f}"])
+    for inst in master.instances:
+        inst.free()
+    return rows, total
+
+
+def whole_run() -> float:
+    """Microseconds per step of a whole orchestrated run, results to a null sink: the difference between
+    a 60 s and a 30 s run, so that instantiation and initialization cancel out."""
+
+    def run(stop: float) -> float:
+        scenario = load_scenario(PAPER_SCENARIO, progress=False, stop_time=stop)
+        master = Master(prepare(scenario, Path(tempfile.mkdtemp())), settings_of(scenario))
+        t = time.perf_counter()
+        master.run()
+        return time.perf_counter() - t
+
+    return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
+
+
+def writing(columns: int = 80) -> list[list[object]]:
+    row = [0.01 * i + 0.123456789 for i in range(columns + 1)]
+    names = [f"c{i}" for i in range(columns)]
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        with CsvStream(Path(tmp) / "a.csv", names) as s:
+            out.append([f"one CSV row of {columns} values, formatted in-process", f"{per_call_us(lambda: s.write(row), N):.1f}"])
+        with CsvPipe(Path(tmp) / "b.csv", names, "r" * columns) as p:
+            # 1000 rows fit in the pipe's buffer: the cost to the master, not the child's formatting speed
+            out.append([f"one CSV row of {columns} values, through the pipe (formatted by the child)",
+                        f"{per_call_us(lambda: p.write(row), 1000, repeat=1):.1f}"])
+    return out
+
+
+def main() -> None:
+    core_rows = cores()
+    fmu_rows, fmu_total = fmus()
+    run_us = whole_run()
+    rows = core_rows + fmu_rows
+    rows.append(["sum of the three FMUs' set + doStep + get", f"{fmu_total:.1f}"])
+    rows.append(["whole orchestrated step (no result file)", f"{run_us:.1f}"])
+    rows.append(["  master bookkeeping = whole step - FMU calls", f"{run_us - fmu_total:.1f}"])
+    rows += writing()
+    print(table(["piece", "us per step"], rows))
+
+
+if __name__ == "__main__":
+    main()
