@@ -1,4 +1,4 @@
-"""Command line: ``auv-cosim run | compare | validate | build | interface``."""
+"""Command line: ``auv-cosim run | compare | validate | build | interface | crosscheck``."""
 from __future__ import annotations
 
 import argparse
@@ -20,6 +20,8 @@ examples:
   auv-cosim build                                    rebuild every FMU, the SSP and the closed-loop FMU into ./fmus
   auv-cosim interface                                compare fmus/*.fmu with interfaces/*.txt (exit code = FMUs that differ)
   auv-cosim interface --update                       rewrite interfaces/*.txt after an intended interface change
+  auv-cosim crosscheck                               rerun the FMI cross-check references in crosscheck/ and compare
+  auv-cosim crosscheck --update                      rewrite them after an intended change of the FMUs' behaviour
 """
 
 COMPARE_MODES = ("fuzzy_smc", "smc_sign", "point")
@@ -155,6 +157,29 @@ def _cmd_interface(args: argparse.Namespace) -> int:
     return min(differing, 255)
 
 
+def _cmd_crosscheck(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from .crosscheck import REFERENCES, compare, generate
+
+    models = args.only or list(REFERENCES)
+    if args.update:
+        for path in generate(args.fmus, args.dir, models):
+            print(f"wrote {path}")
+        return 0
+    with tempfile.TemporaryDirectory(prefix="auvcosim_crosscheck_") as tmp:
+        generate(args.fmus, tmp, models)
+        problems = compare(args.dir, tmp, models)
+    for line in problems:
+        print(line)
+    if problems:
+        print(f"{len(problems)} difference(s) from {args.dir}: if the FMUs' behaviour changed on purpose, run "
+              "`auv-cosim crosscheck --update` and commit the files")
+    else:
+        print(f"the reference results of {len(models)} FMU(s) in {args.dir} are current")
+    return min(len(problems), 255)
+
+
 def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario file (.toml), e.g. scenarios/paper.toml")
     p.add_argument("-o", "--output", type=Path, help="output folder (default: the scenario's output_dir)")
@@ -221,6 +246,22 @@ def make_parser() -> argparse.ArgumentParser:
                    help="folder of the interface files (default: ./interfaces)")
     i.add_argument("--update", action="store_true", help="rewrite the interface files from the FMUs")
     i.set_defaults(func=_cmd_interface)
+
+    from .crosscheck import REFERENCES
+
+    x = sub.add_parser(
+        "crosscheck", help="regenerate the FMI cross-check reference results and compare, or --update them",
+        description="Run each shipped FMU with `fmpy simulate` on its <Model>_in.csv, as an importer would, and "
+                    "compare the result with the committed <Model>_ref.csv (and the _in.csv and _ref.opt files) "
+                    "under <dir>/fmus/2.0/cs/linux64/auv-cosim/<version>/<Model>/; the exit code is the number "
+                    "of differences. With --update, rewrite the files instead.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    x.add_argument("--dir", type=Path, default=Path("crosscheck"), help="the cross-check tree (default: ./crosscheck)")
+    x.add_argument("--fmus", type=Path, default=Path("fmus"), help="folder of the FMUs (default: ./fmus)")
+    x.add_argument("--only", nargs="+", choices=sorted(REFERENCES), metavar="FMU",
+                   help=f"only these FMUs ({', '.join(sorted(REFERENCES))})")
+    x.add_argument("--update", action="store_true", help="rewrite the reference files from the FMUs")
+    x.set_defaults(func=_cmd_crosscheck)
     return parser
 
 
