@@ -1,4 +1,4 @@
-"""Command line: ``auv-cosim run | compare | validate | build | interface | crosscheck``."""
+"""Command line: ``auv-cosim run | compare | sweep | validate | build | interface | crosscheck``."""
 from __future__ import annotations
 
 import argparse
@@ -15,7 +15,13 @@ examples:
   auv-cosim run scenarios/paper.toml                 the paper's scenario: results, summary, figures
   auv-cosim run scenarios/paper.toml --mode smc_sign --output results/sign
   auv-cosim run scenarios/paper.toml --set current.speed=0.1 --stop-time 60
+  auv-cosim run scenarios/paper.toml --checkpoint-at 30 --output results/a   saves results/a/checkpoints/t_30s.json
+  auv-cosim run scenarios/paper.toml --restore results/a/checkpoints/t_30s.json --output results/b
   auv-cosim compare scenarios/paper.toml             fuzzy_smc vs smc_sign vs point, table and figure
+  auv-cosim sweep scenarios/study_currents.toml      a parameter study on a local Dask cluster: table, figures
+  auv-cosim sweep scenarios/study_currents.toml --workers 1 --output results/currents_1w
+  auv-cosim sweep study.toml --scheduler tcp://127.0.0.1:8786   on an existing Dask cluster
+  auv-cosim sweep scenarios/study_currents.toml --dry-run       list the runs and what is already done
   auv-cosim validate                                 check fmus/*.fmu and fmus/*.ssp (exit code = problems)
   auv-cosim build                                    rebuild every FMU, the SSP and the closed-loop FMU into ./fmus
   auv-cosim interface                                compare fmus/*.fmu with interfaces/*.txt (exit code = FMUs that differ)
@@ -79,6 +85,8 @@ def _print_summary(result) -> None:
     print(f"  summary: {result.summary}")
     for f in result.figures:
         print(f"  figure:  {f}")
+    for f in result.checkpoints:
+        print(f"  checkpoint: {f}")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -86,7 +94,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     scenario = _load(args)
     try:
-        result = run_scenario(scenario, output_dir=args.output, figures=not args.no_figures)
+        result = run_scenario(scenario, output_dir=args.output, figures=not args.no_figures,
+                              checkpoint_at=args.checkpoint_at or (), restore=args.restore)
     except StepError as exc:
         print(f"error: {exc}", file=sys.stderr)
         res = getattr(exc, "result", None)
@@ -105,6 +114,40 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print(table.markdown)
     print(f"\ntable: {table.markdown_path}\nfigure: {table.figure}")
     return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_study, plan_runs, read_table, run_study
+
+    study = load_study(args.study, output_dir=args.output)
+    if args.dry_run:
+        runs = plan_runs(study)
+        done = {r["key"]: r["status"] for r in read_table(study.output_dir / "results.csv")}
+        print(f"study {study.name!r}: {len(runs)} runs, {sum(r.key in done for r in runs)} already in "
+              f"{study.output_dir / 'results.csv'}")
+        for r in runs:
+            params = ", ".join(f"{k}={v!r}" for k, v in r.parameters.items())
+            print(f"  {r.index:4d} {r.key} {done.get(r.key, 'to run'):9s} {params}")
+        return 0
+    try:
+        result = run_study(study, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress,
+                           retry_failed=args.retry_failed)
+    except ImportError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(f"study {study.name!r}: {len(result.rows)} runs, {result.completed} completed, {result.failed} failed "
+          f"({result.executed} run now, {result.skipped} already done, {result.recovered} recovered) in "
+          f"{result.wall_time_s:.1f} s")
+    for row in result.rows:
+        if row["status"] != "completed":
+            print(f"  failed {row['key']}: {row['error']}")
+    print(f"  table: {result.table}")
+    if not args.no_figures:
+        from .study_figures import study_figures
+
+        for path in study_figures(result.rows, result.output_dir / "figures"):
+            print(f"  figure: {path}")
+    return 0 if result.failed == 0 else 1
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -210,6 +253,10 @@ def make_parser() -> argparse.ArgumentParser:
     _scenario_args(r)
     r.add_argument("--mode", help="controller mode (fuzzy_smc, smc_sign, smc_sat, point)")
     r.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    r.add_argument("--checkpoint-at", type=float, action="append", metavar="TIME",
+                   help="save the whole system at this time, s (repeatable), into <output>/checkpoints/")
+    r.add_argument("--restore", type=Path, metavar="CHECKPOINT",
+                   help="continue from a checkpoint file of the same system (to the stop time)")
     r.set_defaults(func=_cmd_run)
 
     c = sub.add_parser("compare", help="run one scenario under several controller modes and compare",
@@ -218,6 +265,24 @@ def make_parser() -> argparse.ArgumentParser:
     _scenario_args(c)
     c.add_argument("--modes", nargs="+", default=list(COMPARE_MODES), help=f"modes (default: {COMPARE_MODES})")
     c.set_defaults(func=_cmd_compare)
+
+    w = sub.add_parser(
+        "sweep", help="run a parameter study (grid and/or random sample) on Dask: one table, figures",
+        description="Run every run of a study file on a Dask cluster (an embedded LocalCluster of worker "
+                    "processes, or --scheduler); append each run to <output>/results.csv as it finishes, skip "
+                    "the runs already there, and draw the metric distributions. Exit code 0 when every run "
+                    "completed, 1 when some failed (they are in the table with their errors). The study file "
+                    "format is in the docstring of auv_cosim/sweep.py; see scenarios/study_currents.toml.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    w.add_argument("study", type=Path, help="study file (.toml), e.g. scenarios/study_currents.toml")
+    w.add_argument("-o", "--output", type=Path, help="output folder (default: the study's output_dir)")
+    w.add_argument("-w", "--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    w.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
+    w.add_argument("--retry-failed", action="store_true", help="run the failed runs of an earlier attempt again")
+    w.add_argument("--dry-run", action="store_true", help="list the runs and their keys; run nothing")
+    w.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    w.set_defaults(func=_cmd_sweep)
 
     v = sub.add_parser("validate", help="check FMUs, SSP systems and scenarios; exit code = number of problems",
                        description="fmpy validate every FMU, and check the wiring of every .ssp and scenario.",

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError
+from .errors import ProblemsError, ScenarioError
 from .system import Value
 
 ALGORITHMS = ("jacobi", "gauss_seidel")
@@ -82,15 +82,20 @@ class Scenario:
         return replace(self, **changes)
 
 
+def read_toml(path: Path, error: type[ProblemsError], what: str) -> dict[str, Any]:
+    """The table of a TOML file; ``error`` (``what`` file not found, or cannot parse) otherwise."""
+    if not path.is_file():
+        raise error(f"{what} file not found: {str(path)!r}")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"cannot parse: {exc}", source=str(path)) from None
+
+
 def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
     """Read and validate a scenario file; keyword ``overrides`` replace top-level keys (as in the file)."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"scenario file not found: {str(path)!r}")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"cannot parse: {exc}", source=str(path)) from None
+    data = read_toml(path, ScenarioError, "scenario")
     data.update({k: v for k, v in overrides.items() if v is not None})
     return scenario_from_mapping(data, base=path.parent, source=path)
 

@@ -1,0 +1,144 @@
+"""Figures of a parameter study (matplotlib, headless): how the metrics spread over the runs.
+
+* ``<metric>_vs_<axis>.png``: one metric against one numeric axis (by default the fraction of time within
+  ``kappa_r + 1 cm`` against the current speed), one colour per group (by default the controller mode): every
+  run as a point, the median over the other axes as a line, the interquartile range as a band.
+* ``metric_distributions.png``: box plots of the main metrics, one box per group, every run as a point.
+
+Only completed runs are drawn; failed runs are counted in the titles.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .sweep import read_table  # noqa: E402
+
+#: (metric, label, scale)
+DISTRIBUTION_METRICS = (
+    ("fraction_within_tolerance", "within kappa_r + 1 cm after entry [%]", 100.0),
+    ("fraction_strictly_inside", "strictly inside after entry [%]", 100.0),
+    ("time_to_enter", "time to enter [s]", 1.0),
+    ("max_distance_after_entry", "max distance after entry [m]", 1.0),
+    ("control_energy", "control energy [N^2 s]", 1.0),
+    ("chattering_index", "chattering index [N/s]", 1.0),
+)
+_LABELS = {m: (label, scale) for m, label, scale in DISTRIBUTION_METRICS}
+
+
+def study_figures(table: str | Path | Sequence[dict[str, Any]], out: str | Path, x: str | None = None,
+                  group: str | None = None, metric: str = "fraction_within_tolerance") -> list[Path]:
+    """Draw the study's figures from its table (a path or rows from :func:`~auv_cosim.sweep.read_table`) into
+    ``out``; return their paths (none when no run completed). ``x`` defaults to ``current.speed`` or the first
+    numeric axis with several values, ``group`` to ``controller.mode`` when it is an axis."""
+    rows = read_table(table) if isinstance(table, (str, Path)) else list(table)
+    done = [r for r in rows if r.get("status") == "completed"]
+    if not done:
+        return []
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    axes = _axes(rows)
+    group = group if group is not None else ("controller.mode" if "controller.mode" in axes else None)
+    if x is None:
+        numeric = [a for a in axes if a != group and _numeric(done, a) and len({r[a] for r in done}) > 1]
+        x = "current.speed" if "current.speed" in numeric else (numeric[0] if numeric else None)
+    failed = len(rows) - len(done)
+    paths = []
+    if x is not None:
+        paths.append(metric_against(done, metric, x, group, out / f"{metric}_vs_{_safe(x)}.png", failed))
+    paths.append(distributions(done, group, out / "metric_distributions.png", failed))
+    return paths
+
+
+def _axes(rows: Sequence[dict[str, Any]]) -> list[str]:
+    from .sweep import METRIC_COLUMNS, RUN_COLUMNS
+
+    fixed = set(RUN_COLUMNS) | set(METRIC_COLUMNS)
+    return [c for c in rows[0] if c not in fixed] if rows else []
+
+
+def _numeric(rows: Sequence[dict[str, Any]], column: str) -> bool:
+    return all(isinstance(r.get(column), (int, float)) and not isinstance(r.get(column), bool) for r in rows)
+
+
+def _safe(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in name)
+
+
+def _groups(rows: Sequence[dict[str, Any]], group: str | None) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        out.setdefault("all runs" if group is None else str(r.get(group)), []).append(r)
+    return out
+
+
+def _values(rows: Sequence[dict[str, Any]], metric: str, scale: float) -> np.ndarray:
+    return np.array([r[metric] * scale for r in rows if isinstance(r.get(metric), (int, float))], dtype=float)
+
+
+def metric_against(rows: Sequence[dict[str, Any]], metric: str, x: str, group: str | None, path: Path,
+                   failed: int = 0) -> Path:
+    """``metric`` of every run against axis ``x``, per group: points, median line, interquartile band."""
+    label, scale = _LABELS.get(metric, (metric, 1.0))
+    groups = _groups(rows, group)
+    xs_all = sorted({r[x] for r in rows})
+    span = (max(xs_all) - min(xs_all)) or 1.0
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for i, (name, members) in enumerate(groups.items()):
+        colour = f"C{i}"
+        offset = (i - (len(groups) - 1) / 2) * 0.012 * span  # groups side by side at each x
+        pts = [(r[x], r[metric] * scale) for r in members if isinstance(r.get(metric), (int, float))]
+        if not pts:
+            continue
+        px, py = np.array(pts).T
+        ax.plot(px + offset, py, "o", color=colour, alpha=0.45, markersize=4)
+        xs = sorted(set(px))
+        q = np.array([np.percentile(py[px == v], [25, 50, 75]) for v in xs])
+        ax.plot(np.array(xs) + offset, q[:, 1], "-", color=colour, lw=1.6, label=f"{name} (median)")
+        ax.fill_between(np.array(xs) + offset, q[:, 0], q[:, 2], color=colour, alpha=0.15)
+    ax.set_xlabel(x)
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{label} against {x}: {len(rows)} runs" + (f" ({failed} failed, not shown)" if failed else ""))
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def distributions(rows: Sequence[dict[str, Any]], group: str | None, path: Path, failed: int = 0) -> Path:
+    """Box plots of :data:`DISTRIBUTION_METRICS`, one box per group, the runs as points."""
+    groups = _groups(rows, group)
+    names = list(groups)
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5))
+    rng = np.random.default_rng(0)  # fixed jitter: the same table draws the same figure
+    for ax, (metric, label, scale) in zip(axes.flat, DISTRIBUTION_METRICS):
+        data = [_values(groups[n], metric, scale) for n in names]
+        keep = [i for i, d in enumerate(data) if d.size]
+        if keep:
+            ax.boxplot([data[i] for i in keep], positions=[i + 1 for i in keep], widths=0.5, showfliers=False)
+        for i in keep:
+            ax.plot(i + 1 + rng.uniform(-0.12, 0.12, data[i].size), data[i], "o", color=f"C{i}", alpha=0.5,
+                    markersize=3)
+        # a run that never entered the region has no time to enter (and no "after entry" values)
+        missing = {n: len(groups[n]) - data[i].size for i, n in enumerate(names) if data[i].size < len(groups[n])}
+        note = ", ".join(f"{n} {k} of {len(groups[n])}" for n, k in missing.items())
+        ax.set_title(label + (f"\n(never entered: {note})" if note else ""), fontsize=9)
+        ax.set_xticks(range(1, len(names) + 1), names, fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
+        if metric in ("control_energy", "chattering_index") and all(d.size and d.min() > 0 for d in data if d.size):
+            ax.set_yscale("log")
+    fig.suptitle(f"metric distributions over {len(rows)} completed runs"
+                 + (f" ({failed} failed, not shown)" if failed else "") + (f", per {group}" if group else ""))
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
