@@ -360,14 +360,19 @@ def _rewrite_deterministic(raw: Path, final: Path, extra: dict[str, bytes] | Non
     guid = str(uuid.UUID(bytes=digest.digest()[:16], version=4))
     xml = re.sub(r'guid="[^"]*"', f'guid="{{{guid}}}"', xml, count=1)
     entries["modelDescription.xml"] = xml.encode("utf-8")
-    tmp = final.with_suffix(".fmu.part")
+    write_reproducible_zip(final, entries)
+
+
+def write_reproducible_zip(path: Path, entries: dict[str, bytes]) -> None:
+    """Write ``entries`` to the zip ``path``: sorted, a fixed date and mode, replaced atomically."""
+    tmp = path.with_suffix(path.suffix + ".part")
     with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
             z.writestr(info, entries[name])
-    tmp.replace(final)
+    tmp.replace(path)
 
 
 def stale_entries(shipped: str | Path, fresh: str | Path) -> list[str]:

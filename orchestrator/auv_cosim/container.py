@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 import uuid
 import zipfile
 from pathlib import Path
@@ -36,7 +35,6 @@ from xml.etree import ElementTree as ET
 from .system import SystemSpec, paper_system
 
 MODEL_NAME = "AUVClosedLoop"
-_ZIP_DATE = (2020, 1, 1, 0, 0, 0)
 _TYPES = ("Real", "Integer", "Boolean", "String")
 #: container binaries shipped with fmpy: (fmpy's folder, FMI 2 platform folder, file)
 #: (darwin64 is left out: the nested pythonfmu FMUs have no macOS binaries)
@@ -218,16 +216,11 @@ def build_closed_loop(dest: str | Path, fmus_dir: str | Path | None = None, spec
     entries["modelDescription.xml"] = md_text.replace(_GUID_PLACEHOLDER, guid).encode("utf-8")
     entries["resources/container.json"] = json_text.replace(_GUID_PLACEHOLDER, guid).encode("utf-8")
 
+    from .build import write_reproducible_zip
+
     dest.mkdir(parents=True, exist_ok=True)
     final = dest / f"{MODEL_NAME}.fmu"
-    part = final.with_suffix(".fmu.part")
-    with zipfile.ZipFile(part, "w", compression=zipfile.ZIP_DEFLATED) as z:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, entries[name])
-    part.replace(final)
+    write_reproducible_zip(final, entries)
     return final
 
 
@@ -244,7 +237,3 @@ def _literal(value, kind: str) -> str:
         return str(int(value))
     return str(value)
 
-
-def guid_free(data: bytes) -> bytes:
-    """``data`` with GUIDs masked (for comparing two builds)."""
-    return re.sub(rb"\{[0-9a-f-]{36}\}", b"{}", data)
