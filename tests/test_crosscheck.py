@@ -27,7 +27,10 @@ def fresh(tmp_path_factory):
 def test_committed_references_are_current(fresh):
     """Tolerance: 1e-9 relative plus 1e-12 absolute (auv_cosim.crosscheck.compare): the references are the
     shipped FMUs' own output, so only last-bit differences of another numpy or libm build may remain."""
-    assert compare(COMMITTED, fresh) == []
+    problems = compare(COMMITTED, fresh)
+    assert problems == [], (
+        "the shipped FMUs no longer reproduce crosscheck/; if their behaviour changed on purpose, run "
+        "`auv-cosim crosscheck --update` after `auv-cosim build` and commit crosscheck/:\n" + "\n".join(problems))
 
 
 def test_vendor_tree_passes_fmpys_cross_check_validation(tmp_path):
