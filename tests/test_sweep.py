@@ -15,7 +15,7 @@ from auv_cosim.metrics import summarize
 from auv_cosim.results import read_results
 from auv_cosim.run import run_scenario
 from auv_cosim.scenario import Event
-from auv_cosim.sweep import METRIC_COLUMNS, load_study, plan_runs, read_table, row_of, run_study
+from auv_cosim.sweep import LOCAL_SCHEDULER, METRIC_COLUMNS, load_study, plan_runs, read_table, row_of, run_study
 from auv_cosim.study_figures import study_figures
 
 REPO = Path(__file__).resolve().parents[1]
@@ -62,7 +62,8 @@ def cluster():
     """An existing cluster, reached by its scheduler address (as with --scheduler)."""
     from dask.distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as c:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+                      scheduler_kwargs=LOCAL_SCHEDULER) as c:
         yield c.scheduler_address
 
 

@@ -135,6 +135,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except ImportError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        done = len(read_table(study.output_dir / "results.csv"))
+        print(f"\ninterrupted: {done} runs are in {study.output_dir / 'results.csv'}; the same command goes on "
+              "from there", file=sys.stderr)
+        return 130
     print(f"study {study.name!r}: {len(result.rows)} runs, {result.completed} completed, {result.failed} failed "
           f"({result.executed} run now, {result.skipped} already done, {result.recovered} recovered) in "
           f"{result.wall_time_s:.1f} s")

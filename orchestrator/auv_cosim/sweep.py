@@ -95,6 +95,9 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "mechanical_work", "chattering_index", "chattering_index_after_entry", *[f"max_abs_tau[{i}]" for i in _V6],
     "duration", "kappa_r", "tolerance",
 )
+#: The scheduler of the embedded cluster: no dashboard, and its HTTP endpoints (health, metrics) on a free port of
+#: the loopback interface, not on 8787 of every interface (taken when another cluster runs).
+LOCAL_SCHEDULER = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
 RUN_COLUMNS = ("index", "key", "status", "error", "wall_time_s", "real_time_factor")
 _FMI_TYPES = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
 
@@ -780,7 +783,7 @@ def _client(workers: int, scheduler: str | None) -> Iterator[Any]:
     logger.setLevel(logging.ERROR)
     try:
         cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, scheduler_kwargs=LOCAL_SCHEDULER, silence_logs=logging.ERROR)
         try:
             with Client(cluster) as client:
                 yield client
