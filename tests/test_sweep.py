@@ -204,6 +204,7 @@ keep_timeserie = true
 "current.direction" = [0.0, 0.0]
 [random]
 n = 0
+sed = 3
 "controller.model_mismatch" = { unifrom = [0.8, 1.2] }
 "controller.kappa_r" = { uniform = [0.3, 0.2] }
 [branch_from]
@@ -216,6 +217,7 @@ time = 0.005
         "grid.'current.direction': a value is listed twice in [0.0, 0.0]",
         "random.n must be an integer >= 1 (the number of draws), got 0",
         "random.seed must be an integer >= 0 (the draws must be reproducible), got None",
+        "random: 'sed' is not a \"component.variable\" name (did you mean 'seed'?)",
         "random.'controller.model_mismatch': expected one of { uniform = [...] | loguniform = [...] | "
         "integers = [...] | choice = [...] }, got 'unifrom' (did you mean 'uniform'?)",
         "random.'controller.kappa_r': uniform needs [low, high], two numbers with low < high, got [0.3, 0.2]",
@@ -226,7 +228,7 @@ time = 0.005
         "branch axis 'current.seed': only inputs and tunable parameters can change during a run, but current.seed "
         "is a fixed parameter",
     ]
-    assert str(info.value).startswith(f"{tmp_path / 'study.toml'}: 10 problems in the study:")
+    assert str(info.value).startswith(f"{tmp_path / 'study.toml'}: 11 problems in the study:")
     with pytest.raises(StudyError, match=r"scenario 'missing.toml': scenario file not found"):
         load_study(write_study(tmp_path, paper_ssp, 'scenario = "missing.toml"\n[grid]\n"current.speed" = [1.0]\n'))
     assert main(["sweep", str(tmp_path / "study.toml"), "--dry-run"]) == 2

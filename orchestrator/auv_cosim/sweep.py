@@ -290,11 +290,11 @@ def _table(data: dict[str, Any], key: str, problems: list[str]) -> dict[str, Any
     return value
 
 
-def _check_name(key: str, table: str, problems: list[str]) -> bool:
+def _check_name(key: str, table: str, problems: list[str], known: Any = _KEYS) -> bool:
     try:
         Endpoint.parse(key)
     except ValueError:
-        problems.append(f"{table}: {key!r} is not a \"component.variable\" name{_near(key, _KEYS)}")
+        problems.append(f"{table}: {key!r} is not a \"component.variable\" name{_near(key, known)}")
         return False
     return True
 
@@ -318,7 +318,7 @@ def _random(table: dict[str, Any], problems: list[str]) -> tuple[int, int, dict[
     if not axes:
         problems.append("random: no axes (add \"component.variable\" = { uniform = [a, b] }, for example)")
     for key, spec in axes.items():
-        if not _check_name(key, "random", problems):
+        if not _check_name(key, "random", problems, known=("n", "seed")):
             continue
         if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in DISTRIBUTIONS:
             got = next(iter(spec)) if isinstance(spec, dict) and len(spec) == 1 else spec
