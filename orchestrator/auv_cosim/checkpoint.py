@@ -39,7 +39,8 @@ checkpoint: each variant is the base run with its own event at ``k``).
       "components": {"plant": {"guid": "...", "fmu_sha256": "...", "start_values": {...},
                                "state": "<base64 of the serialized FMU state>",
                                "outputs": {"Real": [...], "Integer": [...], "Boolean": [...]}}, ...},
-      "identity": "<sha256 of the identity fields>"
+      "identity": "<sha256 of the identity fields>",
+      "extra": {"scenario": "paper", "system": "fmus/AUVRegionTracking.ssp"}   # notes, not part of the identity
     }
 """
 from __future__ import annotations
