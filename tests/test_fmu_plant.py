@@ -323,3 +323,10 @@ def run_isolated(expression: str) -> str:
                          cwd=Path(__file__).parent)
     assert run.returncode == 0, f"child process failed with {run.returncode}:\n{run.stderr[-2000:]}"
     return run.stdout.strip()
+
+
+def test_an_fmu_runs_after_the_first_copy_was_deleted(built_fmu):
+    """fmpy.ssp deletes the folders it unpacked FMUs into; a later FMU of the same packages in the same process
+    then loads its own copy instead of running code whose files are gone."""
+    out = run_isolated(f"reload_after_the_first_copy_is_deleted({str(built_fmu('AUVPlant'))!r})")
+    assert out == "stepped, from the second copy"

@@ -52,3 +52,37 @@ def fail_initialization_many(path: Path, n: int, parameter: str, value) -> int:
         fmu.freeInstance()
         gc.collect()
     return failed
+
+
+def reload_after_the_first_copy_is_deleted(path: Path) -> str:
+    """Run an FMU from one unpacked folder, delete the folder, then instantiate, initialize and step a second
+    unpacked copy in the same process; return its error messages, or "stepped" and where its package came from."""
+    import shutil
+    import sys
+
+    from auv_cosim.fmi import make_callbacks
+
+    md = read_model_description(str(path))
+    first = extract(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=first, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="first")
+    fmu.instantiate()
+    fmu.freeInstance()
+    shutil.rmtree(first)
+    messages: list[str] = []
+    callbacks = make_callbacks("second", lambda inst, status, cat, msg: messages.append(msg))
+    folder = extract(str(path))
+    second = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
+                       instanceName="second")
+    try:
+        second.instantiate(callbacks=callbacks)
+        second.setupExperiment(startTime=0.0)
+        second.enterInitializationMode()
+        second.exitInitializationMode()  # reads the vehicle's parameter file from the package folder
+        second.doStep(0.0, 0.01)
+    except Exception as exc:
+        return f"{exc}: " + " ".join(messages)
+    second.terminate()
+    second.freeInstance()
+    origin = sys.modules["auvsim_vehicle"].__file__
+    return "stepped, from the second copy" if origin.startswith(str(folder)) else f"stepped, from {origin}"

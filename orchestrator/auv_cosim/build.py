@@ -156,7 +156,10 @@ import sys
 # reference, which balances the extra release.
 globals().setdefault("_GLOBALS_REFS", []).append(globals())
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
+# pythonfmu puts the instance's resources folder first on sys.path just before it executes this module again;
+# __file__ keeps naming the folder of the first instantiation, which may have been deleted since.
+_HERE = sys.path[0] if os.path.isfile(os.path.join(sys.path[0], "{model}.py")) else os.path.dirname(
+    os.path.abspath(__file__))
 _PACKAGES = {packages!r}
 _SUFFIXES = {suffixes!r}
 
@@ -174,14 +177,24 @@ def _digest(folder):
     return h.hexdigest()
 
 
-def _check_loaded_packages():
+def _check_loaded_packages(here):
+    # ``here`` is passed in: when pythonfmu executes this module again, its top-level names land in a separate
+    # locals mapping, and a function would still see the first execution's globals.
     for name in _PACKAGES:
         module = sys.modules.get(name)
         if module is None or getattr(module, "__file__", None) is None:
             continue
         loaded = os.path.dirname(os.path.abspath(module.__file__))
-        mine = os.path.join(_HERE, name)
-        if os.path.normcase(loaded) != os.path.normcase(mine) and _digest(loaded) != _digest(mine):
+        mine = os.path.join(here, name)
+        if os.path.normcase(loaded) == os.path.normcase(mine):
+            continue
+        if not os.path.isdir(loaded):
+            # The folder it was loaded from is gone (a host removed what it had unpacked, as
+            # fmpy.ssp.simulate_ssp does when it finishes): load this FMU's own copy instead.
+            for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
+                del sys.modules[key]
+            continue
+        if _digest(loaded) != _digest(mine):
             raise ImportError(
                 "{model} FMU: package %r is already loaded in this process from %s, and it differs from this "
                 "FMU's copy in %s. pythonfmu FMUs share one interpreter: load FMUs built from the same sources, "
@@ -205,10 +218,14 @@ def _check_imports():
             ) from exc
 
 
-_check_loaded_packages()
+_check_loaded_packages(_HERE)
 _check_imports()
 
 from {module} import {cls}  # noqa: E402
+
+# pythonfmu takes the class from this module's globals; when it executes this module again (see above), the
+# import lands in a separate locals mapping, so bind the class it just imported where pythonfmu looks.
+globals()["{cls}"] = {cls}
 '''
 
 
