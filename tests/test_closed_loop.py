@@ -72,7 +72,10 @@ def test_sign_switching_stays_inside_at_the_price_of_chattering(runs):
 def test_point_tracking_holds_the_centre(runs):
     results, s = runs
     assert s["point"]["final_distance"] < 0.1 * KAPPA < s["fuzzy_smc"]["final_distance"]
-    assert s["point"]["fraction_strictly_inside"] == 1.0
+    # once strictly inside, it never leaves (the entry at kappa_r + 1 cm comes a few steps earlier)
+    d, t = metrics.distance_to_centre(results["point"]), results["point"]["time"]
+    assert np.all(d[t >= s["point"]["time_to_enter_strictly"]] < KAPPA)
+    assert s["point"]["fraction_strictly_inside"] > 0.999
 
 
 @pytest.mark.parametrize("mismatch", [0.8, 1.25])
@@ -162,6 +165,12 @@ def test_entry_time_and_fractions():
     assert metrics.time_to_enter(_set(record(t), "plant.eta[1]", np.ones(11)), 0.2) is None
     s = metrics.summarize(_set(record(t), "plant.eta[1]", np.ones(11)), 0.2)
     assert s["time_to_enter"] is None and s["fraction_within_tolerance"] == 0.0
+    assert metrics.time_to_enter_strictly(r, 0.2) == 4.0  # 0.15 is the first strictly inside
+    # held 5 mm outside the edge from t = 2 s on: it entered (within the 1 cm tolerance), never strictly
+    edge = _set(record(t), "plant.eta[1]", np.array([1.0, 0.5] + [0.205] * 9))
+    s = metrics.summarize(edge, 0.2)
+    assert s["time_to_enter"] == 2.0 and s["time_to_enter_strictly"] is None
+    assert s["fraction_within_tolerance"] == 1.0 and s["fraction_strictly_inside"] == 0.0
 
 
 def test_attitude_error_is_wrapped():

@@ -108,7 +108,7 @@ def test_cli_run_prints_the_summary_and_writes_files(paper_ssp, tmp_path, capsys
     code = main(["run", str(path), "--stop-time", "20", "--output", str(tmp_path / "o"), "--no-progress"])
     out = capsys.readouterr().out
     assert code == 0
-    assert "scenario 'paper': completed, 2000 steps" in out and "time to enter the region" in out
+    assert "scenario 'paper': completed, 2000 steps" in out and "time to enter (kappa_r + 1 cm)" in out
     assert (tmp_path / "o" / "results.csv").is_file() and (tmp_path / "o" / "figures" / "planes_xy_yz.png").is_file()
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["settings"]["parameters"]["controller.mode"] == "fuzzy_smc"

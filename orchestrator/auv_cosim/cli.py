@@ -75,7 +75,8 @@ def _print_summary(result) -> None:
         def fmt(v, unit="", digits=3):
             return "never" if v is None else f"{v:.{digits}g}{unit}"
 
-        print(f"  time to enter the region         {fmt(m['time_to_enter'], ' s')}")
+        print(f"  time to enter (kappa_r + 1 cm)   {fmt(m['time_to_enter'], ' s')}")
+        print(f"  time to enter strictly           {fmt(m['time_to_enter_strictly'], ' s')}")
         print(f"  after entry, within kappa_r+1 cm {fmt(100 * m['fraction_within_tolerance'], ' %', 4)}")
         print(f"  after entry, strictly inside     {fmt(100 * m['fraction_strictly_inside'], ' %', 4)}")
         print(f"  max attitude error after entry   {fmt(m['max_attitude_error_after_entry'], ' rad')}")

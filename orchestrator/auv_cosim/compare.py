@@ -10,12 +10,15 @@ from .scenario import Scenario
 
 #: (metric key, column title, scale, format)
 TABLE = (
-    ("time_to_enter", "time to enter [s]", 1.0, "{:.2f}"),
+    ("time_to_enter", "time to enter (kappa_r + 1 cm) [s]", 1.0, "{:.2f}"),
+    ("time_to_enter_strictly", "time to enter strictly [s]", 1.0, "{:.2f}"),
     ("fraction_within_tolerance", "within kappa_r + 1 cm after entry [%]", 100.0, "{:.1f}"),
     ("fraction_strictly_inside", "strictly inside after entry [%]", 100.0, "{:.1f}"),
     ("max_attitude_error_after_entry", "max attitude error after entry [rad]", 1.0, "{:.3g}"),
     ("control_energy", "control energy [N^2 s]", 1.0, "{:.4g}"),
+    ("control_energy_after_entry", "control energy after entry [N^2 s]", 1.0, "{:.4g}"),
     ("chattering_index", "chattering index [N/s]", 1.0, "{:.4g}"),
+    ("chattering_index_after_entry", "chattering index after entry [N/s]", 1.0, "{:.3g}"),
 )
 
 

@@ -4,10 +4,13 @@ The array has a ``time`` column and the columns of :data:`auv_cosim.plain_loop.C
 CSV uses the same names). Definitions:
 
 * **distance** ``d(t) = |plant.eta[1:3] - controller.eta_d[1:3]|`` (m), the distance to the moving centre.
-* **time to enter** (s): the first recorded time with ``d <= kappa_r`` (the position sphere; attitude is
-  measured separately).
-* **fraction within** ``kappa_r + tolerance`` (default 0.01 m), and **fraction strictly inside**
-  (``d < kappa_r``), over the rows from the entry on (both 0 if the vehicle never enters).
+* **time to enter** (s): the first recorded time with ``d <= kappa_r + tolerance`` (tolerance 0.01 m by
+  default; the position sphere only, attitude is measured separately). "Inside" is measured with that
+  tolerance (MODEL.md section 3): a saturated switching term holds the vehicle a few millimetres outside the
+  down-current edge, and without the tolerance such a run would count as never entering. The first time with
+  ``d < kappa_r`` is reported beside it as **time to enter strictly** (``None`` if never).
+* **fraction within** ``kappa_r + tolerance``, and **fraction strictly inside** (``d < kappa_r``), over the
+  rows from the entry on (both 0 if the vehicle never enters).
 * **max attitude error** (rad): ``max |wrap(eta[4:6] - eta_d[4:6])|`` over the rows from the entry on.
 * **control energy** (N^2 s): ``int tau^T tau dt`` of the applied force ``plant.tau_applied``; the entries in N
   and N m are summed as numbers. ``tau_applied`` at ``t_k`` is the force held over ``[t_{k-1}, t_k]``, so the
@@ -52,22 +55,28 @@ def attitude_error(result: np.ndarray) -> np.ndarray:
     return np.remainder(e + math.pi, 2.0 * math.pi) - math.pi
 
 
-def entry_index(result: np.ndarray, kappa_r: float) -> int | None:
-    """Index of the first row with ``distance <= kappa_r``; ``None`` if there is none."""
-    hits = np.flatnonzero(distance_to_centre(result) <= kappa_r)
+def entry_index(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> int | None:
+    """Index of the first row with ``distance <= kappa_r + tolerance``; ``None`` if there is none."""
+    hits = np.flatnonzero(distance_to_centre(result) <= kappa_r + tolerance)
     return int(hits[0]) if hits.size else None
 
 
-def time_to_enter(result: np.ndarray, kappa_r: float) -> float | None:
-    """First time (s) the vehicle is within ``kappa_r`` of the moving centre; ``None`` if never."""
-    i = entry_index(result, kappa_r)
+def time_to_enter(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> float | None:
+    """First time (s) the vehicle is within ``kappa_r + tolerance`` of the moving centre; ``None`` if never."""
+    i = entry_index(result, kappa_r, tolerance)
     return None if i is None else float(result["time"][i])
+
+
+def time_to_enter_strictly(result: np.ndarray, kappa_r: float) -> float | None:
+    """First time (s) the vehicle is strictly within ``kappa_r`` of the moving centre; ``None`` if never."""
+    hits = np.flatnonzero(distance_to_centre(result) < kappa_r)
+    return float(result["time"][hits[0]]) if hits.size else None
 
 
 def fraction_within(result: np.ndarray, kappa_r: float, tolerance: float = 0.01, strict: bool = False) -> float:
     """Fraction of the rows from the entry on with ``distance <= kappa_r + tolerance`` (``strict``: with
     ``distance < kappa_r``); 0 if the vehicle never enters."""
-    i = entry_index(result, kappa_r)
+    i = entry_index(result, kappa_r, tolerance)
     if i is None:
         return 0.0
     d = distance_to_centre(result)[i:]
@@ -118,7 +127,7 @@ def summarize(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> di
 
     ``*_after_entry`` quantities are over the rows from the entry on; the others over the whole run.
     """
-    i = entry_index(result, kappa_r)
+    i = entry_index(result, kappa_r, tolerance)
     t_enter = None if i is None else float(result["time"][i])
     d = distance_to_centre(result)
     return {
@@ -126,6 +135,7 @@ def summarize(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> di
         "tolerance": float(tolerance),
         "duration": float(result["time"][-1] - result["time"][0]),
         "time_to_enter": t_enter,
+        "time_to_enter_strictly": time_to_enter_strictly(result, kappa_r),
         "fraction_within_tolerance": fraction_within(result, kappa_r, tolerance),
         "fraction_strictly_inside": fraction_within(result, kappa_r, tolerance, strict=True),
         "max_distance_after_entry": None if i is None else float(np.max(d[i:])),
@@ -158,6 +168,7 @@ class StreamingSummary:
         self.t_last = 0.0
         self.prev_tau: np.ndarray | None = None
         self.t_enter: float | None = None
+        self.t_enter_strict: float | None = None
         self.n_after = self.n_within = self.n_strict = 0
         self.max_d_after = self.max_att_after = 0.0
         self.final_d = math.nan
@@ -184,9 +195,13 @@ class StreamingSummary:
         self.work += float(np.sum(np.abs(np.sum(tau * _columns(chunk, _NU), axis=1)) * dt))
         self.tv += float(np.sum(variation))
         self.max_tau = np.maximum(self.max_tau, np.max(np.abs(tau), axis=0))
+        if self.t_enter_strict is None:
+            strict = np.flatnonzero(d < self.kappa_r)
+            if strict.size:
+                self.t_enter_strict = float(t[strict[0]])
         start = 0
         if self.t_enter is None:
-            hits = np.flatnonzero(d <= self.kappa_r)
+            hits = np.flatnonzero(d <= self.kappa_r + self.tolerance)
             if hits.size:
                 start = int(hits[0])
                 self.t_enter = float(t[start])
@@ -215,6 +230,7 @@ class StreamingSummary:
             "tolerance": self.tolerance,
             "duration": duration,
             "time_to_enter": self.t_enter,
+            "time_to_enter_strictly": self.t_enter_strict,
             "fraction_within_tolerance": self.n_within / self.n_after if entered else 0.0,
             "fraction_strictly_inside": self.n_strict / self.n_after if entered else 0.0,
             "max_distance_after_entry": self.max_d_after if entered else None,

@@ -90,7 +90,8 @@ DISTRIBUTIONS = ("uniform", "loguniform", "integers", "choice")
 _V6 = range(1, 7)
 #: Metric columns of the table, from :func:`auv_cosim.metrics.summarize` (lists become ``name[i]``).
 METRIC_COLUMNS: tuple[str, ...] = (
-    "time_to_enter", "fraction_within_tolerance", "fraction_strictly_inside", "max_distance_after_entry",
+    "time_to_enter", "time_to_enter_strictly", "fraction_within_tolerance", "fraction_strictly_inside",
+    "max_distance_after_entry",
     "final_distance", "max_attitude_error_after_entry", "control_energy", "control_energy_after_entry",
     "mechanical_work", "chattering_index", "chattering_index_after_entry", *[f"max_abs_tau[{i}]" for i in _V6],
     "duration", "kappa_r", "tolerance",
