@@ -56,7 +56,7 @@ from typing import Any, Literal, NamedTuple
 from auvsim_vehicle.dynamics import check_finite
 from auvsim_vehicle.errors import ConfigError, StateError
 from auvsim_vehicle.kinematics import COS_THETA_MIN, check_theta
-from auvsim_vehicle.parameters import VehicleParameters, _scalar, _vector
+from auvsim_vehicle.parameters import VehicleParameters, finite_number, finite_vector
 
 from .fuzzy import (
     DEFAULT_K_BREAKPOINTS,
@@ -168,9 +168,9 @@ class ControllerParameters:
             unit = f.metadata["unit"]
             value = getattr(self, f.name)
             if isinstance(unit, tuple):
-                obj(self, f.name, _vector(value, len(unit), f.name, problems))
+                obj(self, f.name, finite_vector(value, len(unit), f.name, problems))
             else:
-                obj(self, f.name, _scalar(value, f.name, problems))
+                obj(self, f.name, finite_number(value, f.name, problems))
         if len(problems) > typed:  # the value checks below need numbers
             raise ConfigError(problems, source="controller parameters")
         positive = [

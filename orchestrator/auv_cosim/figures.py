@@ -76,10 +76,10 @@ def _trajectory_3d(d: np.ndarray, kappa: float, path: Path) -> Path:
     ax.plot(p[:, 0], p[:, 1], p[:, 2], color="tab:blue", linewidth=1.4, label="AUV")
     ax.plot([p[0, 0]], [p[0, 1]], [p[0, 2]], "x", color="k", markersize=9, label="start")
     vc = _xyz(d, "current.v_current")[0]
-    if np.linalg.norm(vc) > 0:
-        span = max(np.ptp(p[:, 0]), np.ptp(c[:, 0]), 1.0)
-        a = vc / np.linalg.norm(vc) * 0.15 * span
-        ax.quiver(p[0, 0], p[0, 1] - a[1], p[0, 2], a[0], a[1], a[2], color="tab:red", label="current")
+    if np.linalg.norm(vc) > 0:  # an arrow of 0.5 m along the current, ending at the start
+        a = vc / np.linalg.norm(vc) * 0.5
+        ax.quiver(*(p[0] - a), *a, color="tab:red", arrow_length_ratio=0.3,
+                  label=f"current {np.linalg.norm(vc):.3g} m/s")
     ax.set_xlabel("x north [m]")
     ax.set_ylabel("y east [m]")
     ax.set_zlabel("z down [m]")

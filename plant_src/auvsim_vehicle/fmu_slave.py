@@ -10,39 +10,11 @@ from typing import Any
 from pythonfmu.default_experiment import DefaultExperiment
 
 from auvsim_fmi import C, I, Slave, V
+from auvsim_fmi.frames import ETA_TEXT, ETA_UNITS, FORCE_UNITS, NU_TEXT, NU_UNITS, TAU_TEXT
 
 from .dynamics import VehicleModel, check_finite
 from .errors import ConfigError
 from .parameters import resolve
-
-_FORCE_UNITS = ["N", "N", "N", "N.m", "N.m", "N.m"]
-_NU_UNITS = ["m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"]
-_ETA_UNITS = ["m", "m", "m", "rad", "rad", "rad"]
-_ETA_TEXT = [
-    "north position x of the body origin, NED",
-    "east position y of the body origin, NED",
-    "down position z of the body origin (depth), NED",
-    "roll angle phi, zyx Euler angle body relative to NED",
-    "pitch angle theta, zyx Euler angle body relative to NED",
-    "yaw angle psi (heading), zyx Euler angle body relative to NED",
-]
-_NU_TEXT = [
-    "surge velocity u, body frame",
-    "sway velocity v, body frame",
-    "heave velocity w, body frame",
-    "roll rate p, body frame",
-    "pitch rate q, body frame",
-    "yaw rate r, body frame",
-]
-_TAU_TEXT = [
-    "surge force X at the body origin, body frame",
-    "sway force Y at the body origin, body frame",
-    "heave force Z at the body origin, body frame",
-    "roll moment K about the body origin, body frame",
-    "pitch moment M about the body origin, body frame",
-    "yaw moment N about the body origin, body frame",
-]
-
 
 class AUVPlant(Slave):
     author = "auv-cosim"
@@ -81,30 +53,30 @@ class AUVPlant(Slave):
             "clip tau to +-tau_limit_scale * tau_max of the vehicle set (thruster limits)"))
         self.add("Real", "tau_limit_scale", causality=C.parameter, variability=V.tunable, unit="1", description=(
             "fraction of the vehicle's tau_max available when limit_tau is on (0 < scale; 1: all thrusters)"))
-        self.add_vector("eta0", self.eta0, causality=C.parameter, variability=V.fixed, units=_ETA_UNITS,
-                        descriptions=[f"initial {t}" for t in _ETA_TEXT])
-        self.add_vector("nu0", self.nu0, causality=C.parameter, variability=V.fixed, units=_NU_UNITS,
-                        descriptions=[f"initial {t}" for t in _NU_TEXT])
-        self.add_vector("tau", self.tau, causality=C.input, units=_FORCE_UNITS,
-                        descriptions=[f"commanded generalized force: {t}" for t in _TAU_TEXT])
+        self.add_vector("eta0", self.eta0, causality=C.parameter, variability=V.fixed, units=ETA_UNITS,
+                        descriptions=[f"initial {t}" for t in ETA_TEXT])
+        self.add_vector("nu0", self.nu0, causality=C.parameter, variability=V.fixed, units=NU_UNITS,
+                        descriptions=[f"initial {t}" for t in NU_TEXT])
+        self.add_vector("tau", self.tau, causality=C.input, units=FORCE_UNITS,
+                        descriptions=[f"commanded generalized force: {t}" for t in TAU_TEXT])
         self.add_vector("v_current", self.v_current, causality=C.input, units="m/s", descriptions=[
             "current velocity towards north, NED", "current velocity towards east, NED",
             "current velocity downwards, NED"])
-        self.add_vector("eta", self.eta, causality=C.output, units=_ETA_UNITS, descriptions=_ETA_TEXT,
+        self.add_vector("eta", self.eta, causality=C.output, units=ETA_UNITS, descriptions=ETA_TEXT,
                         initial=I.calculated, initial_depends_on=lambda i: [f"eta0[{i + 1}]"])
-        self.add_vector("nu", self.nu, causality=C.output, units=_NU_UNITS, descriptions=_NU_TEXT,
+        self.add_vector("nu", self.nu, causality=C.output, units=NU_UNITS, descriptions=NU_TEXT,
                         initial=I.calculated, initial_depends_on=lambda i: [f"nu0[{i + 1}]"])
         self.add_vector(
-            "nu_r", self.nu_r, causality=C.output, units=_NU_UNITS, initial=I.calculated,
-            descriptions=[t.replace("velocity", "velocity relative to the water") for t in _NU_TEXT],
+            "nu_r", self.nu_r, causality=C.output, units=NU_UNITS, initial=I.calculated,
+            descriptions=[t.replace("velocity", "velocity relative to the water") for t in NU_TEXT],
             initial_depends_on=lambda i: (
                 [f"nu0[{i + 1}]", "eta0[4]", "eta0[5]", "eta0[6]", "v_current[1]", "v_current[2]", "v_current[3]"]
                 if i < 3 else [f"nu0[{i + 1}]"]),
         )
         self.add_vector(
-            "tau_applied", self.tau_applied, causality=C.output, units=_FORCE_UNITS, initial=I.calculated,
+            "tau_applied", self.tau_applied, causality=C.output, units=FORCE_UNITS, initial=I.calculated,
             descriptions=[f"generalized force applied over the last step (after thruster limits): {t}"
-                          for t in _TAU_TEXT],
+                          for t in TAU_TEXT],
             initial_depends_on=lambda i: ["vehicle", "limit_tau", "tau_limit_scale", f"tau[{i + 1}]"],
         )
 

@@ -70,14 +70,14 @@ class VehicleParameters:
         obj(self, "name", str(self.name))
         obj(self, "description", str(self.description))
         for name in ("rho", "g", "mass", "volume"):
-            value = _scalar(getattr(self, name), name, problems)
+            value = finite_number(getattr(self, name), name, problems)
             obj(self, name, value)
             if value is not None and not value > 0:
                 problems.append(f"{name} must be > 0, got {value!r}")
         for name in ("r_G", "r_B"):
-            obj(self, name, _vector(getattr(self, name), 3, name, problems))
+            obj(self, name, finite_vector(getattr(self, name), 3, name, problems))
         for name in ("linear_damping", "quadratic_damping", "tau_max"):
-            vec = _vector(getattr(self, name), 6, name, problems)
+            vec = finite_vector(getattr(self, name), 6, name, problems)
             obj(self, name, vec)
             if vec is None:
                 continue
@@ -209,14 +209,15 @@ def from_mapping(data: dict[str, Any], source: str | None = None) -> VehiclePara
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# Field validation helpers: each appends a named problem instead of raising, so all are reported at once.
+# Field validation helpers, also used by the controller's parameters: each appends a named problem instead of
+# raising, so that all the problems of a set are reported at once, and returns the value (or None).
 
 
 def _is_number(x: Any) -> bool:
     return isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool)
 
 
-def _scalar(x: Any, name: str, problems: list[str]) -> float | None:
+def finite_number(x: Any, name: str, problems: list[str]) -> float | None:
     if not _is_number(x):
         problems.append(f"{name} must be a number, got {x!r}")
         return None
@@ -226,7 +227,7 @@ def _scalar(x: Any, name: str, problems: list[str]) -> float | None:
     return float(x)
 
 
-def _vector(x: Any, n: int, name: str, problems: list[str]) -> tuple[float, ...] | None:
+def finite_vector(x: Any, n: int, name: str, problems: list[str]) -> tuple[float, ...] | None:
     try:
         seq = list(x)
     except TypeError:
@@ -250,7 +251,7 @@ def _matrix(x: Any, n: int, name: str, problems: list[str]) -> Matrix | None:
         problems.append(f"{name} must be a list of {n} numbers or an {n}x{n} nested list, got {x!r}")
         return None
     if rows and all(_is_number(v) for v in rows):
-        diag = _vector(rows, n, name, problems)
+        diag = finite_vector(rows, n, name, problems)
         if diag is None:
             return None
         return tuple(tuple(diag[i] if i == j else 0.0 for j in range(n)) for i in range(n))
@@ -259,7 +260,7 @@ def _matrix(x: Any, n: int, name: str, problems: list[str]) -> Matrix | None:
         problems.append(f"{name} must be a list of {n} numbers or an {n}x{n} nested list, got {len(rows)} rows")
         return None
     for i, row in enumerate(rows):
-        r = _vector(row, n, f"{name} row {i + 1}", problems)
+        r = finite_vector(row, n, f"{name} row {i + 1}", problems)
         if r is None:
             return None
         out.append(r)
