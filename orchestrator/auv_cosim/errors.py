@@ -1,23 +1,11 @@
 """Typed errors of the orchestrator. Each says what was expected and what arrived."""
 from __future__ import annotations
 
+from auvsim_vehicle.errors import ProblemsError
 
-class ProblemsError(ValueError):
-    """Several problems found while checking one thing, reported together (one line each)."""
-
-    what = "problems"
-
-    def __init__(self, problems: list[str] | str, source: str | None = None):
-        if isinstance(problems, str):
-            problems = [problems]
-        self.problems = list(problems)
-        self.source = source
-        head = f"{source}: " if source else ""
-        if len(self.problems) == 1:
-            super().__init__(head + self.problems[0])
-        else:
-            body = "\n".join(f"  - {p}" for p in self.problems)
-            super().__init__(f"{head}{len(self.problems)} {self.what}:\n{body}")
+__all__ = [
+    "CheckpointError", "ProblemsError", "ScenarioError", "StepError", "StudyError", "SystemFileError", "WiringError",
+]
 
 
 class ScenarioError(ProblemsError):

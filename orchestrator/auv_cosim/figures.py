@@ -39,6 +39,14 @@ def _load(csv: Path) -> np.ndarray:
     return np.concatenate(parts)
 
 
+def save_figure(fig: plt.Figure, path: Path) -> Path:
+    """Lay out, write as PNG (130 dpi) and close a figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def _xyz(d: np.ndarray, prefix: str) -> np.ndarray:
     return np.column_stack([d[f"{prefix}[{i}]"] for i in (1, 2, 3)])
 
@@ -86,10 +94,7 @@ def _trajectory_3d(d: np.ndarray, kappa: float, path: Path) -> Path:
     ax.invert_zaxis()
     ax.set_title(f"3-D trajectory and the moving region (radius {kappa:g} m)")
     ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _planes(d: np.ndarray, kappa: float, path: Path) -> Path:
@@ -111,10 +116,7 @@ def _planes(d: np.ndarray, kappa: float, path: Path) -> Path:
     axes[0].set_title("(a) XY plane")
     axes[1].set_title("(b) YZ plane")
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _distance(d: np.ndarray, kappa: float, path: Path) -> Path:
@@ -130,10 +132,7 @@ def _distance(d: np.ndarray, kappa: float, path: Path) -> Path:
     axes[1].set_xlabel("time [s]")
     axes[0].set_title("distance from the AUV to the centre of the moving region (below: close-up)")
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _series(d: np.ndarray, prefix: str, what: str, path: Path) -> Path:
@@ -146,10 +145,7 @@ def _series(d: np.ndarray, prefix: str, what: str, path: Path) -> Path:
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(f"{what} ({prefix}), body frame")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def comparison_figure(runs: Mapping[str, Path], metrics: Mapping[str, dict], kappa_r: float, path: str | Path) -> Path:
@@ -184,7 +180,4 @@ def comparison_figure(runs: Mapping[str, Path], metrics: Mapping[str, dict], kap
     for ax in axes[1]:
         ax.set_xticks(x, modes)
         ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -31,7 +31,6 @@ for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
 FMU_TYPE = "application/x-fmu-sharedlibrary"
-_ZIP_DATE = (2020, 1, 1, 0, 0, 0)
 _BASE_UNIT_ATTRS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
 
 
@@ -132,15 +131,10 @@ def write_ssp(spec: SystemSpec, fmus: dict[str, Path], path: str | Path) -> Path
     _validate_xml(files["SystemStructure.ssd"], "SystemStructureDescription.xsd", path)
     for name in [ssv_name, *component_sets]:
         _validate_xml(files[name], "SystemStructureParameterValues.xsd", path)
+    from .build import write_reproducible_zip
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    part = path.with_suffix(path.suffix + ".part")
-    with zipfile.ZipFile(part, "w", compression=zipfile.ZIP_DEFLATED) as z:
-        for name in sorted(files):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, files[name])
-    part.replace(path)
+    write_reproducible_zip(path, files)
     return path
 
 
@@ -264,7 +258,3 @@ def _read_parameter_set(pset: ET.Element, prefix: str) -> dict[str, Value]:
                 out[name] = text
             break
     return out
-
-
-def is_finite_number(value: Value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)

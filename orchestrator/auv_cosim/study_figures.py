@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .figures import save_figure  # noqa: E402
 from .sweep import read_table  # noqa: E402
 
 #: (metric, label, scale)
@@ -108,10 +109,7 @@ def metric_against(rows: Sequence[dict[str, Any]], metric: str, x: str, group: s
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{label} against {x}: {len(rows)} runs" + (f" ({failed} failed, not shown)" if failed else ""))
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def distributions(rows: Sequence[dict[str, Any]], group: str | None, path: Path, failed: int = 0) -> Path:
@@ -138,7 +136,4 @@ def distributions(rows: Sequence[dict[str, Any]], group: str | None, path: Path,
             ax.set_yscale("log")
     fig.suptitle(f"metric distributions over {len(rows)} completed runs"
                  + (f" ({failed} failed, not shown)" if failed else "") + (f", per {group}" if group else ""))
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -115,6 +115,15 @@ def check_system(
             )
         return var
 
+    def lookup(text: str, where: str) -> tuple[Endpoint, ScalarVariable] | None:
+        try:
+            ep = Endpoint.parse(text)
+        except ValueError as exc:
+            problems.append(f"{where}: {exc}")
+            return None
+        var = resolve(ep, where)
+        return None if var is None else (ep, var)
+
     for conn in spec.connections:
         where = f"connection {conn}"
         a = resolve(conn.start, where)
@@ -140,13 +149,11 @@ def check_system(
 
     allowed = set()
     for text in allow_unconnected:
-        try:
-            ep = Endpoint.parse(text)
-        except ValueError as exc:
-            problems.append(f"allowed unconnected input: {exc}")
+        found = lookup(text, f"allowed unconnected input {text!r}")
+        if found is None:
             continue
-        var = resolve(ep, f"allowed unconnected input {text!r}")
-        if var is not None and var.causality != "input":
+        ep, var = found
+        if var.causality != "input":
             problems.append(f"allowed unconnected input {text!r} is not an input but {var.causality!r}")
         allowed.add(ep)
     for comp in components:
@@ -163,14 +170,10 @@ def check_system(
     merged.update(overrides or {})
     for key, value in merged.items():
         source = "override" if overrides and key in overrides else "parameter value"
-        try:
-            ep = Endpoint.parse(key)
-        except ValueError as exc:
-            problems.append(f"{source} {key!r}: {exc}")
+        found = lookup(key, f"{source} {key!r}")
+        if found is None:
             continue
-        var = resolve(ep, f"{source} {key!r}")
-        if var is None:
-            continue
+        ep, var = found
         if var.causality not in ("parameter", "input"):
             problems.append(f"{source} {key!r}: {ep} is {var.causality!r}, not a parameter or an input")
             continue
@@ -181,14 +184,10 @@ def check_system(
         start_values[ep.component][ep.variable] = coerce(var, value)
 
     for key in run_time_targets:
-        try:
-            ep = Endpoint.parse(key)
-        except ValueError as exc:
-            problems.append(f"event target {key!r}: {exc}")
+        found = lookup(key, f"event target {key!r}")
+        if found is None:
             continue
-        var = resolve(ep, f"event target {key!r}")
-        if var is None:
-            continue
+        ep, var = found
         if not (var.causality == "input" or (var.causality == "parameter" and var.variability == "tunable")):
             problems.append(
                 f"event target {key!r}: only inputs and tunable parameters can change during a run, but {ep} is "

@@ -6,12 +6,11 @@ knows which parameter, field or state to fix.
 from __future__ import annotations
 
 
-class ConfigError(ValueError):
-    """A parameter set, file or value is invalid.
+class ProblemsError(ValueError):
+    """Several problems found while checking one thing, reported together: ``problems`` lists them, one line
+    each, and the message joins them, so a file with three mistakes is reported once, with all three."""
 
-    ``problems`` lists every violation found (one line each); the message joins them, so a file with three
-    mistakes is reported once, with all three.
-    """
+    what = "problems"
 
     def __init__(self, problems: list[str] | str, source: str | None = None):
         if isinstance(problems, str):
@@ -23,7 +22,11 @@ class ConfigError(ValueError):
             super().__init__(head + self.problems[0])
         else:
             lines = "\n".join(f"  - {p}" for p in self.problems)
-            super().__init__(f"{head}{len(self.problems)} problems:\n{lines}")
+            super().__init__(f"{head}{len(self.problems)} {self.what}:\n{lines}")
+
+
+class ConfigError(ProblemsError):
+    """A parameter set, file or value is invalid; each problem names its field or parameter."""
 
 
 class SingularityError(ValueError):
