@@ -10,11 +10,12 @@ minus everything measured above; result writing is one CSV row, formatted in-pro
 from __future__ import annotations
 
 import math
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _common import PAPER_SCENARIO, per_call_us, table
+from _common import PAPER_SCENARIO, REPO, per_call_us, table
 
 from auv_cosim.master import Master
 from auv_cosim.results import CsvPipe, CsvStream
@@ -90,6 +91,30 @@ def whole_run() -> float:
     return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
 
 
+def trivial_fmus(n: int = 3) -> float:
+    """Microseconds per step of ``n`` SignalProbe test FMUs (y = gain * u) in a ring: the FMI boundary's floor."""
+    sys.path.insert(0, str(REPO / "tests"))
+    from auv_cosim.build import FmuSpec, build_fmu
+    from auv_cosim.master import RunSettings
+    from auv_cosim.system import Component, Connection, Endpoint, SystemSpec
+    from auv_cosim.wiring import check_system, load_components
+
+    probe = build_fmu(FmuSpec("SignalProbe", "auvsim_testfmu.fmu_slave:SignalProbe", ("auvsim_fmi", "auvsim_testfmu")),
+                      Path(tempfile.mkdtemp()))
+    comps = [Component(f"p{i}", "probe") for i in range(n)]
+    conns = [Connection(Endpoint(f"p{i}", "y"), Endpoint(f"p{(i + 1) % n}", "u")) for i in range(n)]
+    spec = SystemSpec("probes", comps, conns)
+    wiring = check_system(spec, load_components(spec, {c.name: probe for c in comps}))
+
+    def run(stop: float) -> float:
+        master = Master(wiring, RunSettings(stop_time=stop, step_size=0.01))
+        t = time.perf_counter()
+        master.run()
+        return time.perf_counter() - t
+
+    return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
+
+
 def writing(columns: int = 80) -> list[list[object]]:
     row = [0.01 * i + 0.123456789 for i in range(columns + 1)]
     names = [f"c{i}" for i in range(columns)]
@@ -105,13 +130,16 @@ def writing(columns: int = 80) -> list[list[object]]:
 
 
 def main() -> None:
+    trivial_us = trivial_fmus()  # first: it builds an FMU, which needs the installed pythonfmu on sys.path
     core_rows = cores()
     fmu_rows, fmu_total = fmus()
     run_us = whole_run()
     rows = core_rows + fmu_rows
     rows.append(["sum of the three FMUs' set + doStep + get", f"{fmu_total:.1f}"])
     rows.append(["whole orchestrated step (no result file)", f"{run_us:.1f}"])
-    rows.append(["  master bookkeeping = whole step - FMU calls", f"{run_us - fmu_total:.1f}"])
+    rows.append(["  residual = whole step - the calls above (the master's loop, and calls costing more interleaved)",
+                 f"{run_us - fmu_total:.1f}"])
+    rows.append(["three trivial FMUs (y = gain u) in a ring: the FMI boundary alone", f"{trivial_us:.1f}"])
     rows += writing()
     print(table(["piece", "us per step"], rows))
 

@@ -259,7 +259,15 @@ def package_files(name: str) -> dict[str, Path]:
 def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> Path:
     """Build one FMU (``AUVPlant``, ``OceanCurrent``, ``FuzzySMC``, or any :class:`FmuSpec`) into the folder
     ``dest``; return its path."""
+    import pythonfmu
     from pythonfmu.builder import FmuBuilder
+
+    if not FmuBuilder.has_binary():
+        raise BuildError(
+            f"pythonfmu was imported from {Path(pythonfmu.__file__).parent}, which has no FMU binaries: that is "
+            "the copy inside an FMU this process has loaded (pythonfmu FMUs put their resources first on "
+            "sys.path). Build FMUs in a process that has not loaded any, or before it does."
+        )
 
     if isinstance(model, FmuSpec):
         spec, model = model, model.model
