@@ -161,3 +161,13 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_results(paper_scenario):
     assert summary["status"] == "interrupted" and summary["steps_completed"] == result.report.steps
     assert summary["rows_recorded"] == result.report.steps + 1
     assert math.isfinite(summary["simulated_time_s"])
+
+
+def test_cli_validate_reads_study_files_as_studies(paper_ssp, tmp_path, capsys):
+    scenario_file(tmp_path, paper_ssp)  # tmp_path/paper.toml over the fresh SSP
+    study = tmp_path / "study.toml"
+    study.write_text('name = "s"\nscenario = "paper.toml"\n[grid]\n"current.sped" = [0.1, 0.2]\n')
+    assert main(["validate", str(study)]) == 1
+    assert "current.sped" in capsys.readouterr().out
+    study.write_text('name = "s"\nscenario = "paper.toml"\n[grid]\n"current.speed" = [0.1, 0.2]\n')
+    assert main(["validate", str(study)]) == 0

@@ -55,12 +55,24 @@ def _validate_system(path: Path) -> list[str]:
 
 
 def _validate_scenario(path: Path) -> list[str]:
+    """A scenario file, or a study file (one that names a ``scenario``): every problem, FMUs included."""
+    import tomllib
+
     from .run import prepare
     from .scenario import load_scenario
 
+    try:
+        is_study = "scenario" in tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError):
+        is_study = False  # load_scenario reports it
     tmp = Path(tempfile.mkdtemp(prefix="auvcosim_validate_"))
     try:
-        prepare(load_scenario(path), tmp)
+        if is_study:
+            from .sweep import load_study
+
+            load_study(path)  # checks the axes against the FMUs too
+        else:
+            prepare(load_scenario(path), tmp)
         return []
     except ProblemsError as exc:
         return exc.problems
