@@ -30,7 +30,7 @@ def runs():
 
 @pytest.mark.parametrize("mode", MODES)
 def test_the_vehicle_enters_and_tracks_the_moving_region(runs, mode, record_property):
-    result, summary = runs[0][mode], runs[1][mode]
+    summary = runs[1][mode]
     for key, value in summary.items():
         record_property(key, value)
     # enters, and early enough that the after-entry fractions speak for most of the 120 s run

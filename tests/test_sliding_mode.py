@@ -93,5 +93,7 @@ def test_model_mismatch_scales_inertia_damping_and_restoring_together():
     np.testing.assert_allclose(p.linear_damping, 1.2 * np.array(ODIN.linear_damping), rtol=1e-15)
     np.testing.assert_allclose(p.quadratic_damping, 1.2 * np.array(ODIN.quadratic_damping), rtol=1e-15)
     assert p.W - p.B == pytest.approx(1.2 * (ODIN.W - ODIN.B), abs=1e-9)
-    np.testing.assert_allclose(nominal_model(ODIN, 1.2).restoring(0.1, -0.2),
-                               1.2 * np.array(nominal_model(ODIN).restoring(0.1, -0.2)), rtol=1e-12)
+    zero = [0.0] * 6  # at rest the equivalent force is the restoring force g(eta)
+    np.testing.assert_allclose(nominal_model(ODIN, 1.2).inverse_dynamics(0.1, -0.2, zero, zero, zero),
+                               1.2 * np.array(nominal_model(ODIN).inverse_dynamics(0.1, -0.2, zero, zero, zero)),
+                               rtol=1e-12)

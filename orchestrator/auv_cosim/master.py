@@ -33,7 +33,6 @@ to that point is already on disk. Ctrl-C stops the run at the end of the current
 """
 from __future__ import annotations
 
-import ctypes
 import functools
 import logging
 import math

@@ -11,7 +11,6 @@ the SSP 1.0 schemas fmpy ships, and the zip is reproducible (sorted entries, fix
 """
 from __future__ import annotations
 
-import math
 import tempfile
 import zipfile
 from pathlib import Path

@@ -33,7 +33,7 @@ def validate_file(path: Path) -> list[str]:
         return _validate_system(path)
     if path.suffix == ".toml":
         return _validate_scenario(path)
-    return [f"not an .fmu, .ssp or scenario .toml file"]
+    return ["not an .fmu, .ssp or scenario .toml file"]
 
 
 def _validate_system(path: Path) -> list[str]:

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from .codegen import compile_model
 from .errors import SingularityError, StateError
 from .hydrodynamics import D, nu_current, nu_current_dot
-from .kinematics import COS_THETA_MIN, J, check_theta
+from .kinematics import J
 from .parameters import VehicleParameters
 from .restoring import g_vector
 from .rigid_body import C_from_M
@@ -76,24 +76,15 @@ def state_derivative_reference(
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# Closed form on floats
-
-
-def _sparse_rows(A: NDArray[np.float64]) -> tuple[tuple[tuple[int, float], ...], ...]:
-    """Rows of a matrix as ((column, value), ...) over its non-zero entries."""
-    return tuple(tuple((j, float(v)) for j, v in enumerate(row) if v != 0.0) for row in A)
-
-
-def _matvec(rows: tuple[tuple[tuple[int, float], ...], ...], x: Sequence[float]) -> list[float]:
-    return [sum(v * x[j] for j, v in row) if len(row) != 1 else row[0][1] * x[row[0][0]] for row in rows]
+# Generated straight-line code on floats
 
 
 class VehicleModel:
-    """The equations of motion of one parameter set, with every constant precomputed.
+    """The equations of motion of one parameter set, compiled once.
 
-    Methods take and return plain lists of floats. The hot paths (:meth:`derivative`, :meth:`rk4_step`,
-    :meth:`inverse_dynamics`) run code generated for this parameter set by :mod:`.codegen`; the term methods
-    (:meth:`mass_times`, :meth:`coriolis_times`, ...) evaluate the same closed forms one term at a time.
+    Methods take and return plain lists of floats. :meth:`derivative`, :meth:`rk4_step` and
+    :meth:`inverse_dynamics` run code generated for this parameter set by :mod:`.codegen`; the tests check it
+    against the numpy reference matrices above.
     """
 
     def __init__(self, params: VehicleParameters):
@@ -101,57 +92,8 @@ class VehicleModel:
         self.M_RB = params.M_RB_matrix
         self.M_A = params.M_A_matrix
         self.M = self.M_RB + self.M_A
-        self.M_inv = np.linalg.inv(self.M)
-        self._MRB = _sparse_rows(self.M_RB)
-        self._MA = _sparse_rows(self.M_A)
-        self._dl = tuple(params.linear_damping)
-        self._dq = tuple(params.quadratic_damping)
         self._tau_max = tuple(params.tau_max)
         self._generated = compile_model(params)
-        W, B = params.W, params.B
-        (xg, yg, zg), (xb, yb, zb) = params.r_G, params.r_B
-        self._WmB = W - B
-        self._gx = xg * W - xb * B
-        self._gy = yg * W - yb * B
-        self._gz = zg * W - zb * B
-
-    # Terms, each in closed form; public so the controller's nominal model can reuse them.
-
-    def mass_times(self, w: Sequence[float]) -> list[float]:
-        """``M w`` with ``M = M_RB + M_A``."""
-        a, b = _matvec(self._MRB, w), _matvec(self._MA, w)
-        return [a[i] + b[i] for i in range(6)]
-
-    def coriolis_times(self, nu: Sequence[float], w: Sequence[float], nu_r: Sequence[float] | None = None) -> list[float]:
-        """``C_RB(nu) w + C_A(nu_r) w`` (``nu_r`` defaults to ``nu``), from the skew construction.
-
-        For ``C(nu)`` built from ``M`` with ``a = (M nu)[:3]``, ``b = (M nu)[3:]``:
-        ``C(nu) w = [w2 x a ; w1 x a + w2 x b]``.
-        """
-        m = _matvec(self._MRB, nu)
-        n = _matvec(self._MA, nu if nu_r is None else nu_r)
-        return _coriolis_closed(
-            m[0] + n[0], m[1] + n[1], m[2] + n[2], m[3] + n[3], m[4] + n[4], m[5] + n[5], w
-        )
-
-    def damping_times(self, nu_r: Sequence[float], w: Sequence[float]) -> list[float]:
-        """``D(nu_r) w``."""
-        dl, dq = self._dl, self._dq
-        return [(dl[i] + dq[i] * abs(nu_r[i])) * w[i] for i in range(6)]
-
-    def restoring(self, phi: float, theta: float) -> list[float]:
-        """``g(eta)``, which depends on roll and pitch only."""
-        sphi, cphi = math.sin(phi), math.cos(phi)
-        sth, cth = math.sin(theta), math.cos(theta)
-        WmB, gx, gy, gz = self._WmB, self._gx, self._gy, self._gz
-        return [
-            WmB * sth,
-            -WmB * cth * sphi,
-            -WmB * cth * cphi,
-            -gy * cth * cphi + gz * cth * sphi,
-            gz * sth + gx * cth * cphi,
-            -gx * cth * sphi - gy * sth,
-        ]
 
     def saturate(self, tau: Sequence[float], limit: bool = False, scale: float = 1.0) -> list[float]:
         """The force the thrusters deliver: ``tau`` clipped to ``+-scale * tau_max`` when ``limit`` is on."""
@@ -181,8 +123,8 @@ class VehicleModel:
 
     def kinetic_energy(self, nu: Sequence[float]) -> float:
         """``0.5 nu^T M nu`` (J) with the full inertia including added mass (no current)."""
-        Mn = self.mass_times(nu)
-        return 0.5 * sum(nu[i] * Mn[i] for i in range(6))
+        v = np.asarray(nu, dtype=float)
+        return float(0.5 * v @ self.M @ v)
 
     def rk4_step(
         self,
@@ -214,21 +156,6 @@ class VehicleModel:
             raise StateError(f"state diverged within the step ({exc}); last finite state {list(x)}") from exc
         check_state(y)
         return y
-
-
-def _coriolis_closed(
-    a0: float, a1: float, a2: float, b0: float, b1: float, b2: float, w: Sequence[float]
-) -> list[float]:
-    """``C w`` for ``C = [[0, -S(a)], [-S(a), -S(b)]]``: ``[w2 x a ; w1 x a + w2 x b]``."""
-    w0, w1, w2, w3, w4, w5 = w[0], w[1], w[2], w[3], w[4], w[5]
-    return [
-        w4 * a2 - w5 * a1,
-        w5 * a0 - w3 * a2,
-        w3 * a1 - w4 * a0,
-        (w1 * a2 - w2 * a1) + (w4 * b2 - w5 * b1),
-        (w2 * a0 - w0 * a2) + (w5 * b0 - w3 * b2),
-        (w0 * a1 - w1 * a0) + (w3 * b1 - w4 * b0),
-    ]
 
 
 def _body_current(phi: float, theta: float, psi: float, v_current: Sequence[float]) -> tuple[float, float, float]:
