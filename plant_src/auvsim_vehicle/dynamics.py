@@ -19,9 +19,10 @@ Two implementations of the same equations live here:
 
 * :func:`state_derivative_reference` builds the Fossen matrices with numpy. It is the readable definition,
   used by tests and analysis.
-* :class:`VehicleModel` evaluates the same terms in closed form on Python floats with every constant
-  precomputed. A 6-DOF step on 6-vectors costs far less this way than through numpy's per-call overhead (see
-  ``benchmarks/``); the tests check it against the reference to round-off.
+* :class:`VehicleModel` runs the same terms as straight-line Python on floats, generated for its parameter
+  set by :mod:`.codegen` (literal coefficients, zero terms left out). A 6-DOF step on 6-vectors costs far
+  less this way than through numpy's per-call overhead (see ``benchmarks/``); the tests check it against the
+  reference to round-off.
 """
 from __future__ import annotations
 
