@@ -16,6 +16,15 @@ What it adds, and why:
   ``False``, which pythonfmu reports as ``fmi2Discard``. Other exceptions are bugs and surface as
   ``fmi2Fatal``. Parameter errors found at initialization are logged with the parameter's name and raised
   (pythonfmu turns that into ``fmi2Fatal``: it offers no way to return ``fmi2Error``).
+* **Fast Real access** (linux64). In step mode the Real inputs and outputs live in a value table (a ctypes
+  array indexed by value reference) that the FMU's loader binary (``native/fmi2_python_loader.c`` in the
+  orchestrator) reads and writes itself, so that ``fmi2GetReal``/``fmi2SetReal`` of inputs and outputs never
+  enter Python. The slave hands the loader a :class:`_FastBlock` while its instance is created; at the end of
+  initialization it fills the table and marks it authoritative; each ``do_step`` copies the inputs from the
+  table into the slave's lists and attributes before :meth:`Slave.step` and the outputs back after it;
+  Python's own ``get_real``/``set_real`` (reached for any other request) keep both sides equal; ``terminate``
+  copies the inputs back and hands the values to Python again. Where no loader takes the block (another
+  platform's binary, a slave built in-process by a test) nothing changes: every call goes through Python.
 * **Whole state.** ``_get_fmu_state`` saves every parameter and input plus :meth:`Slave.internal_state`
   (integrator state, filter memories, random generator), as fresh JSON-safe copies.
 * **Exceptions that do not corrupt the host.** When a Python exception reaches pythonfmu 0.7.0's C++ layer,
@@ -27,7 +36,10 @@ What it adds, and why:
 """
 from __future__ import annotations
 
+import ctypes
 import math
+import os
+import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
@@ -83,6 +95,37 @@ class UnitReal(Real):
 _KINDS = {"Real": UnitReal, "Integer": Integer, "Boolean": Boolean, "String": String}
 
 
+class _FastBlock(ctypes.Structure):
+    """What the loader reads to answer fmi2GetReal/fmi2SetReal itself (``auvsim_fast_block`` in the loader)."""
+
+    _fields_ = [
+        ("enabled", ctypes.c_int32),  # the table holds the current Real inputs and outputs
+        ("attached", ctypes.c_int32),  # written by the loader: a host calls this instance through it
+        ("n", ctypes.c_uint64),
+        ("values", ctypes.POINTER(ctypes.c_double)),
+        ("access", ctypes.POINTER(ctypes.c_uint8)),
+    ]
+
+
+_READ, _WRITE = 1, 2
+
+
+def _register_fast_block(slave: Fmi2Slave, block: _FastBlock) -> None:
+    """Offer ``block`` to the loader binary of this FMU, if that binary is loaded in this process and has
+    ``auvsim_fast_register``; it attaches the block to the instance fmi2Instantiate is creating."""
+    if not slave.resources or not sys.platform.startswith("linux"):
+        return
+    binary = os.path.join(os.path.dirname(os.path.abspath(slave.resources)), "binaries", "linux64",
+                          f"{type(slave).__name__}.so")
+    try:
+        loader = ctypes.CDLL(binary, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+        register = loader.auvsim_fast_register
+    except (OSError, AttributeError):
+        return  # not our loader, or not loaded by this process: Python answers every call
+    register.argtypes = [ctypes.POINTER(_FastBlock)]
+    register(ctypes.byref(block))
+
+
 class Slave(Fmi2Slave):
     """Base class of our FMU slaves. Subclasses declare variables in ``__init__`` and implement
     :meth:`initialize` (validate parameters, build the core) and :meth:`step` (advance the core)."""
@@ -99,6 +142,14 @@ class Slave(Fmi2Slave):
         self._initial_deps: dict[str, list[str] | None] = {}
         self._output_deps: dict[str, list[str] | None] = {}
         self.initialized = False
+        #: fast Real access (see the module docstring); the table is built at the end of initialization
+        self._fast = _FastBlock()
+        self._fast_values: ctypes.Array | None = None
+        self._fast_access: ctypes.Array | None = None
+        self._fast_inputs: list[tuple] = []
+        self._fast_outputs: list[tuple] = []
+        self._fast_on = False
+        _register_fast_block(self, self._fast)
 
     # ----------------------------------------------------------------------------------------------------------
     # Declaring the interface
@@ -254,6 +305,8 @@ class Slave(Fmi2Slave):
         return plan
 
     def _get(self, vrs: Sequence[int], cls: type, conv: Callable[[Any], Any]) -> list[Any]:
+        if self._fast_on:
+            self._from_table()
         key = (cls, False, tuple(vrs))
         plan = self._plans.get(key) or self._plans.setdefault(key, self._plan(key[2], cls, False))
         out: list[Any] = []
@@ -267,6 +320,15 @@ class Slave(Fmi2Slave):
     def _set(self, vrs: Sequence[int], values: Sequence[Any], cls: type) -> None:
         key = (cls, True, tuple(vrs))
         plan = self._plans.get(key) or self._plans.setdefault(key, self._plan(key[2], cls, True))
+        if self._fast_on and cls is UnitReal:
+            self._from_table()  # the table may hold newer inputs than the lists
+            self._set_planned(plan, values)
+            self._to_table(self._fast_inputs)
+        else:
+            self._set_planned(plan, values)
+
+    @staticmethod
+    def _set_planned(plan: list[tuple], values: Sequence[Any]) -> None:
         j = 0
         for kind, obj, start, stop in plan:
             if kind is _SLICE:
@@ -310,6 +372,64 @@ class Slave(Fmi2Slave):
         self._set(vrs, values, String)
 
     # ----------------------------------------------------------------------------------------------------------
+    # Fast Real access (see the module docstring)
+
+    def _build_fast_table(self) -> None:
+        """The value table and the copy plans: runs of consecutive vector elements become one slice."""
+        n = max(self.vars) + 1 if self.vars else 0
+        self._fast_values = (ctypes.c_double * max(n, 1))()
+        self._fast_access = (ctypes.c_uint8 * max(n, 1))()
+        for vr, var in self.vars.items():
+            if self._kind.get(vr) is not UnitReal or var.causality not in (C.input, C.output):
+                continue
+            is_input = var.causality == C.input
+            self._fast_access[vr] = _READ | _WRITE if is_input else _READ
+            plan = self._fast_inputs if is_input else self._fast_outputs
+            slot = self._slots.get(vr)
+            last = plan[-1] if plan else None
+            if slot is not None and last is not None and last[0] is _SLICE and last[1] is slot[0] \
+                    and last[3] == slot[1] and last[4] + last[3] - last[2] == vr:
+                plan[-1] = (_SLICE, last[1], last[2], last[3] + 1, last[4], None)
+            elif slot is not None:
+                plan.append((_SLICE, slot[0], slot[1], slot[1] + 1, vr, None))
+            else:
+                plan.append((_ONE, self._getters[vr], 0, 0, vr, self._setters.get(vr)))
+        self._fast.n = n
+        self._fast.values = ctypes.cast(self._fast_values, ctypes.POINTER(ctypes.c_double))
+        self._fast.access = ctypes.cast(self._fast_access, ctypes.POINTER(ctypes.c_uint8))
+
+    def _to_table(self, plan: list[tuple]) -> None:
+        table = self._fast_values
+        for kind, obj, start, stop, vr, _ in plan:
+            if kind is _SLICE:
+                table[vr:vr + stop - start] = obj[start:stop]
+            else:
+                table[vr] = float(obj())
+
+    def _from_table(self) -> None:
+        """Copy the inputs the host wrote into the table to the slave's lists and attributes."""
+        table = self._fast_values
+        for kind, obj, start, stop, vr, setter in self._fast_inputs:
+            if kind is _SLICE:
+                obj[start:stop] = table[vr:vr + stop - start]
+            else:
+                setter(table[vr])
+
+    def _fast_enable(self, on: bool) -> None:
+        """Hand the Real inputs and outputs to the loader's table (``on``) or take them back into Python."""
+        if self._fast_on:
+            self._from_table()
+            self._fast.enabled = 0
+            self._fast_on = False
+        if on and self._fast.attached:
+            if self._fast_values is None:
+                self._build_fast_table()
+            self._to_table(self._fast_inputs)
+            self._to_table(self._fast_outputs)
+            self._fast.enabled = 1
+            self._fast_on = True
+
+    # ----------------------------------------------------------------------------------------------------------
     # Life cycle
 
     def initialize(self) -> None:
@@ -336,6 +456,7 @@ class Slave(Fmi2Slave):
 
     @_balanced
     def terminate(self) -> None:
+        self._fast_enable(False)
         super().terminate()
 
     @_balanced
@@ -346,6 +467,7 @@ class Slave(Fmi2Slave):
             self.log(f"{self.instance_name}: invalid parameters: {exc}", Fmi2Status.error)
             raise
         self.initialized = True
+        self._fast_enable(True)
 
     @_balanced
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -354,7 +476,11 @@ class Slave(Fmi2Slave):
                 raise ValueError(f"communication step size must be a finite number > 0 s, got {step_size!r}")
             if not self.initialized:
                 raise ValueError("do_step called before initialization was completed")
+            if self._fast_on:
+                self._from_table()
             self.step(current_time, step_size)
+            if self._fast_on:
+                self._to_table(self._fast_outputs)
         except (ValueError, ArithmeticError) as exc:
             self.log(
                 f"{self.instance_name}: step from t = {current_time!r} s (h = {step_size!r} s) failed: {exc}; "
@@ -369,6 +495,8 @@ class Slave(Fmi2Slave):
 
     @_balanced
     def _get_fmu_state(self) -> dict[str, Any]:
+        if self._fast_on:
+            self._from_table()
         values = {
             var.name: self._getters[vr]()
             for vr, var in self.vars.items()
@@ -378,6 +506,7 @@ class Slave(Fmi2Slave):
 
     @_balanced
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        self._fast_enable(False)
         by_name = {var.name: vr for vr, var in self.vars.items()}
         for name, value in state["variables"].items():
             self._setters[by_name[name]](value)
@@ -385,6 +514,7 @@ class Slave(Fmi2Slave):
         if self.initialized:
             self.initialize()
         self.restore_internal_state(state["internal"])
+        self._fast_enable(self.initialized)
 
 
 _SLICE, _ONE = "slice", "one"

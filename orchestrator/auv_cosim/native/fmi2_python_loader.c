@@ -34,10 +34,25 @@
  *   AUVSIM_LIBPYTHON_PATH   the build Python's shared library, e.g. ".../lib/libpython3.11.so.1.0"
  *   AUVSIM_LIBPYTHON_SONAME e.g. "libpython3.11.so.1.0"
  *   AUVSIM_PYTHON_HOME      the build Python's sys.base_prefix
+ *
+ * Fast Real access. A call into pythonfmu's Python slave costs a few microseconds even for one value (the
+ * GIL, argument lists, method lookup), three times per FMU and communication step. Our slaves (the Slave
+ * base in auvsim_fmi/slave.py) keep their Real inputs and outputs in a value table indexed by value
+ * reference while in step mode, and hand this loader a description of it (struct auvsim_fast_block below)
+ * through auvsim_fast_register() while their instance is being created, inside fmi2Instantiate. The loader
+ * then answers fmi2GetReal and fmi2SetReal for those value references from the table, without entering
+ * Python, whenever the slave marks the table authoritative (block->enabled). Any other request (another
+ * type, a parameter, a value reference outside the table, or the table disabled: before the end of
+ * initialization, after fmi2Terminate) goes to pythonfmu as before. A request is answered entirely from the
+ * table or entirely by pythonfmu, never split. The slave reads its inputs from the table at the start of
+ * each step and writes its outputs into it at the end (and after initialization and a state restore); see
+ * the slave's "Fast Real access" notes. The instance the host sees is the loader's own small struct that
+ * holds pythonfmu's instance and the block, so no lookup or lock is needed per call.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <pthread.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -51,6 +66,25 @@
 #endif
 
 #define REAL_BINARY AUVSIM_MODEL "_pythonfmu.so"
+
+/* Must match _FastBlock in auvsim_fmi/slave.py. Owned by the Python slave (freed with it in fmi2FreeInstance). */
+typedef struct {
+    int32_t enabled;          /* set by the slave: the table holds the current Real inputs and outputs */
+    int32_t attached;         /* set by this loader: the block belongs to an instance the host calls here */
+    uint64_t n;               /* table size: value references 0 .. n-1 */
+    double *values;           /* values[vr] */
+    const uint8_t *access;    /* access[vr]: bit 0 readable from the table, bit 1 writable into it */
+} auvsim_fast_block;
+
+typedef struct {
+    fmi2Component inner;      /* pythonfmu's instance */
+    auvsim_fast_block *fast;  /* NULL: every call goes to pythonfmu */
+} Instance;
+
+#define INNER (((Instance *)c)->inner)
+
+/* The block registered during the fmi2Instantiate running on this thread. */
+static __thread auvsim_fast_block *pending_block = NULL;
 
 #define FMI2_FUNCTIONS(X)                                                                                    \
     X(SetDebugLogging) X(Instantiate) X(FreeInstance) X(SetupExperiment) X(EnterInitializationMode)          \
@@ -173,63 +207,129 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
             fprintf(stderr, "%s\n", load_error);
         return NULL;
     }
-    return real.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
+    Instance *instance = (Instance *)calloc(1, sizeof(Instance));
+    if (instance == NULL) {
+        if (functions != NULL && functions->logger != NULL)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
+                              "%s FMU: out of memory", AUVSIM_MODEL);
+        return NULL;
+    }
+    pending_block = NULL;
+    instance->inner =
+        real.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
+    if (instance->inner == NULL) {
+        pending_block = NULL;
+        free(instance);
+        return NULL;
+    }
+    instance->fast = pending_block;
+    pending_block = NULL;
+    if (instance->fast != NULL)
+        instance->fast->attached = 1;
+    return instance;
+}
+
+/* Called by the Python slave (ctypes) while fmi2Instantiate creates it: see "Fast Real access" above. */
+FMI2_Export int auvsim_fast_register(auvsim_fast_block *block) {
+    pending_block = block;
+    return 1;
+}
+
+static int fast_readable(const auvsim_fast_block *b, const fmi2ValueReference vr[], size_t n) {
+    size_t i;
+    if (b == NULL || !b->enabled)
+        return 0;
+    for (i = 0; i < n; i++)
+        if (vr[i] >= b->n || !(b->access[vr[i]] & 1))
+            return 0;
+    return 1;
+}
+
+static int fast_writable(const auvsim_fast_block *b, const fmi2ValueReference vr[], size_t n) {
+    size_t i;
+    if (b == NULL || !b->enabled)
+        return 0;
+    for (i = 0; i < n; i++)
+        if (vr[i] >= b->n || !(b->access[vr[i]] & 2))
+            return 0;
+    return 1;
+}
+
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    const auvsim_fast_block *b = ((Instance *)c)->fast;
+    size_t i;
+    if (!fast_readable(b, vr, n))
+        return real.GetReal(INNER, vr, n, v);
+    for (i = 0; i < n; i++)
+        v[i] = b->values[vr[i]];
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    auvsim_fast_block *b = ((Instance *)c)->fast;
+    size_t i;
+    if (!fast_writable(b, vr, n))
+        return real.SetReal(INNER, vr, n, v);
+    for (i = 0; i < n; i++)
+        b->values[vr[i]] = v[i];
+    return fmi2OK;
 }
 
 /* Every other function: an instance exists only if loading succeeded, so `real` is complete. */
 #define FORWARD(ret, name, params, args) \
     FMI2_Export ret fmi2##name params { return real.name args; }
+/* (every args list passes INNER, pythonfmu's instance, for the c the host holds) */
 
 FORWARD(fmi2Status, SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]),
-        (c, on, n, cats))
+        (INNER, on, n, cats))
 FMI2_Export void fmi2FreeInstance(fmi2Component c) {
+    if (c == NULL)
+        return;
     if (loaded)
-        real.FreeInstance(c);
+        real.FreeInstance(INNER); /* frees the slave, and with it the fast block */
+    free(c);
 }
 FORWARD(fmi2Status, SetupExperiment,
         (fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start, fmi2Boolean stopDef, fmi2Real stop),
-        (c, tolDef, tol, start, stopDef, stop))
-FORWARD(fmi2Status, EnterInitializationMode, (fmi2Component c), (c))
-FORWARD(fmi2Status, ExitInitializationMode, (fmi2Component c), (c))
-FORWARD(fmi2Status, Terminate, (fmi2Component c), (c))
-FORWARD(fmi2Status, Reset, (fmi2Component c), (c))
-FORWARD(fmi2Status, GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
+        (INNER, tolDef, tol, start, stopDef, stop))
+FORWARD(fmi2Status, EnterInitializationMode, (fmi2Component c), (INNER))
+FORWARD(fmi2Status, ExitInitializationMode, (fmi2Component c), (INNER))
+FORWARD(fmi2Status, Terminate, (fmi2Component c), (INNER))
+FORWARD(fmi2Status, Reset, (fmi2Component c), (INNER))
 FORWARD(fmi2Status, GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
-        (c, vr, n, v))
+        (INNER, vr, n, v))
 FORWARD(fmi2Status, GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),
-        (c, vr, n, v))
+        (INNER, vr, n, v))
 FORWARD(fmi2Status, GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),
-        (c, vr, n, v))
-FORWARD(fmi2Status, SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
-        (c, vr, n, v))
+        (INNER, vr, n, v))
 FORWARD(fmi2Status, SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]),
-        (c, vr, n, v))
+        (INNER, vr, n, v))
 FORWARD(fmi2Status, SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]),
-        (c, vr, n, v))
+        (INNER, vr, n, v))
 FORWARD(fmi2Status, SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),
-        (c, vr, n, v))
-FORWARD(fmi2Status, GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(fmi2Status, SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
-FORWARD(fmi2Status, FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(fmi2Status, SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
+        (INNER, vr, n, v))
+FORWARD(fmi2Status, GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (INNER, s))
+FORWARD(fmi2Status, SetFMUstate, (fmi2Component c, fmi2FMUstate s), (INNER, s))
+FORWARD(fmi2Status, FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (INNER, s))
+FORWARD(fmi2Status, SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (INNER, s, size))
 FORWARD(fmi2Status, SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte bytes[], size_t size),
-        (c, s, bytes, size))
+        (INNER, s, bytes, size))
 FORWARD(fmi2Status, DeSerializeFMUstate,
-        (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *s), (c, bytes, size, s))
+        (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *s), (INNER, bytes, size, s))
 FORWARD(fmi2Status, GetDirectionalDerivative,
         (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz,
          const fmi2Real dv[], fmi2Real dz[]),
-        (c, u, nu, z, nz, dv, dz))
+        (INNER, u, nu, z, nz, dv, dz))
 FORWARD(fmi2Status, SetRealInputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], const fmi2Real v[]),
-        (c, vr, n, order, v))
+        (INNER, vr, n, order, v))
 FORWARD(fmi2Status, GetRealOutputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], fmi2Real v[]),
-        (c, vr, n, order, v))
-FORWARD(fmi2Status, DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (c, t, h, noSetPrior))
-FORWARD(fmi2Status, CancelStep, (fmi2Component c), (c))
-FORWARD(fmi2Status, GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *v), (c, s, v))
-FORWARD(fmi2Status, GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *v), (c, s, v))
-FORWARD(fmi2Status, GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *v), (c, s, v))
-FORWARD(fmi2Status, GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v), (c, s, v))
-FORWARD(fmi2Status, GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *v), (c, s, v))
+        (INNER, vr, n, order, v))
+FORWARD(fmi2Status, DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (INNER, t, h, noSetPrior))
+FORWARD(fmi2Status, CancelStep, (fmi2Component c), (INNER))
+FORWARD(fmi2Status, GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *v), (INNER, s, v))
+FORWARD(fmi2Status, GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *v), (INNER, s, v))
+FORWARD(fmi2Status, GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *v), (INNER, s, v))
+FORWARD(fmi2Status, GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v), (INNER, s, v))
+FORWARD(fmi2Status, GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *v), (INNER, s, v))

@@ -1,0 +1,91 @@
+"""Fast Real access: the loader answers fmi2GetReal/fmi2SetReal of inputs and outputs from the slave's value
+table in step mode, and Python's own access, steps, termination and FMU states stay consistent with it.
+
+The slave object lives in this process (fmpy loads the FMU here), so the tests can see whether a call
+reached Python: a value set through the table is in the slave's attribute only after the next step.
+"""
+from __future__ import annotations
+
+import gc
+
+import pytest
+
+
+def _slave(instance: str):
+    found = [o for o in gc.get_objects()
+             if type(o).__name__ == "SignalProbe" and getattr(o, "instance_name", None) == instance]
+    assert len(found) == 1, f"expected one SignalProbe slave named {instance!r}, found {len(found)}"
+    return found[0]
+
+
+@pytest.fixture
+def probe(driver, probe_fmu, request):
+    d = driver(probe_fmu, request.node.name)
+    d.set_values({"gain": 2.0})
+    d.initialize()
+    return d, _slave(request.node.name)
+
+
+def test_the_loader_takes_the_table_at_the_end_of_initialization(driver, probe_fmu):
+    d = driver(probe_fmu, "before-init")
+    slave = _slave("before-init")
+    assert slave._fast.attached == 1 and not slave._fast_on  # Python answers until initialization ends
+    d.set_values({"u": 1.5})
+    assert slave.u == 1.5
+    d.initialize()
+    assert slave._fast_on and slave._fast.enabled == 1
+
+
+def test_inputs_set_through_the_table_reach_the_step(probe):
+    d, slave = probe
+    d.set_values({"u": 2.5})
+    assert slave.u == 0.0, "fmi2SetReal of an input entered Python: the fast path is not in use"
+    assert d.get("u") == 2.5  # read back from the table
+    d.fmu.doStep(0.0, 0.01)
+    assert slave.u == 2.5 and slave.y == 5.0
+    assert d.get("y") == 5.0
+
+
+def test_a_request_the_table_cannot_answer_goes_to_python_and_agrees_with_it(probe):
+    d, slave = probe
+    u, gain, y = d.vr(["u", "gain", "y"])
+    d.set_values({"u": 3.0})  # table only
+    assert d.fmu.getReal([u, gain]) == [3.0, 2.0]  # a parameter in the request: Python answers, and knows u
+    d.fmu.setReal([u, gain], [4.0, 0.5])  # through Python: the table must see the new u
+    assert d.fmu.getReal([u]) == [4.0]
+    d.fmu.doStep(0.0, 0.01)
+    assert d.fmu.getReal([y]) == [2.0]
+
+
+def test_terminate_hands_the_inputs_back_to_python(probe):
+    d, slave = probe
+    d.set_values({"u": 5.0})
+    d.fmu.terminate()
+    assert not slave._fast_on and slave._fast.enabled == 0
+    assert slave.u == 5.0 and d.get("u") == 5.0
+
+
+def test_an_fmu_state_holds_what_the_table_held(probe):
+    d, slave = probe
+    u, y = d.vr(["u", "y"])
+    d.fmu.setReal([u], [1.0])
+    d.fmu.doStep(0.0, 0.01)
+    d.fmu.setReal([u], [1.25])  # set after the step, before the state is taken
+    state = d.fmu.getFMUstate()
+    d.fmu.setReal([u], [7.0])
+    d.fmu.doStep(0.01, 0.01)
+    assert d.fmu.getReal([u, y]) == [7.0, 14.0]
+    d.fmu.setFMUstate(state)
+    assert slave._fast_on
+    assert d.fmu.getReal([u, y]) == [1.25, 2.0]
+    d.fmu.doStep(0.01, 0.01)
+    assert d.fmu.getReal([y]) == [2.5]
+    d.fmu.freeFMUstate(state)
+
+
+def test_unknown_value_references_are_still_refused(probe):
+    from fmpy.fmi1 import FMICallException
+
+    d, _ = probe
+    with pytest.raises(FMICallException):
+        d.fmu.getReal([10_000])
