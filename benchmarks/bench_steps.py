@@ -56,7 +56,6 @@ def fmus() -> tuple[list[list[object]], float]:
     scenario = load_scenario(PAPER_SCENARIO, progress=False)
     master = Master(prepare(scenario, Path(tempfile.mkdtemp())), settings_of(scenario))
     master.setup()
-    master._row_layout()
     rows, total = [], 0.0
     k = [0]
     for inst in master.instances:
@@ -64,8 +63,8 @@ def fmus() -> tuple[list[list[object]], float]:
             k[0] += 1
             master._step(inst, k[0] * 0.01, 0.01)
 
-        n_in = sum(len(src) for _, src in inst.inputs.values())
-        n_out = sum(len(v[0]) for v in inst.outputs.values())
+        n_in = sum(1 for c in master.wiring.connections if c.end.component == inst.name)
+        n_out = sum(len(names) for names, _ in inst.outputs.values())
         t_set = per_call_us(inst.set_inputs, N)
         t_step = per_call_us(step, N)
         t_get = per_call_us(inst.read_outputs, N)

@@ -119,18 +119,22 @@ def test_fatal_fmu_is_reported_as_fatal(probe_fmu, tmp_path):
 def test_error_status_stops_the_run(probe_fmu, tmp_path, monkeypatch):
     """pythonfmu cannot return fmi2Error; the master's handling of it is checked by making the real FMU's
     doStep report Error at t = 0.3 s."""
-    from fmpy.fmi1 import FMICallException
-
     from auv_cosim import master as master_module
 
-    original = master_module.Master._step
+    original_instantiate = master_module.Instance.instantiate
 
-    def step(self, inst, t, h):
-        if inst.name == "p1" and t >= 0.3 - 1e-12:
-            raise self._fail(inst, t, "fmi2DoStep", FMICallException("fmi2DoStep", 3))
-        original(self, inst, t, h)
+    def instantiate(self):
+        original_instantiate(self)
+        real = self.do_step
 
-    monkeypatch.setattr(master_module.Master, "_step", step)
+        def do_step(component, t, h, flag):
+            if self.name == "p1" and t >= 0.3 - 1e-12:
+                return 3  # fmi2Error
+            return real(component, t, h, flag)
+
+        self.do_step = do_step
+
+    monkeypatch.setattr(master_module.Instance, "instantiate", instantiate)
     with pytest.raises(StepError, match=r"p1: fmi2DoStep returned Error at t = 0.3 s"):
         run_probe(probe_fmu, tmp_path, RunSettings(stop_time=1.0, step_size=0.01))
     assert len(read_csv(tmp_path / "probe.csv")) == 31
@@ -142,7 +146,7 @@ def test_warning_is_logged_and_the_run_goes_on(probe_fmu, tmp_path, monkeypatch,
     calls = {"n": 0}
 
     def fake_do_step(self):
-        real = self.fmu.fmi2DoStep
+        real = self.do_step
 
         def wrapped(component, t, h, flag):
             calls["n"] += 1
@@ -155,7 +159,7 @@ def test_warning_is_logged_and_the_run_goes_on(probe_fmu, tmp_path, monkeypatch,
 
     def instantiate(self):
         original_instantiate(self)
-        self.fmu.fmi2DoStep = fake_do_step(self)
+        self.do_step = fake_do_step(self)
 
     monkeypatch.setattr(master_module.Instance, "instantiate", instantiate)
     with caplog.at_level("WARNING", logger="auv_cosim.master"):

@@ -292,7 +292,7 @@ def capture(master: Master, step: int) -> Checkpoint:
             raise master._fail(inst, t, "fmi2GetFMUstate/fmi2SerializeFMUstate", exc) from None
         comp = desc["components"][inst.name]
         comp["state"] = bytes(data)
-        comp["outputs"] = {kind: list(values) for kind, (_, _, values) in inst.outputs.items()}
+        comp["outputs"] = {kind: values.tolist() for kind, (_, values) in inst.outputs.items()}
     return Checkpoint(step=step, start_time=desc["start_time"], step_size=desc["step_size"],
                       settings=desc["settings"], events_before=desc["events_before"],
                       connections=desc["connections"], components=desc["components"])
@@ -320,8 +320,8 @@ def restore_state(master: Master, checkpoint: Checkpoint) -> int:
             raise master._fail(inst, t, "fmi2DeSerializeFMUstate/fmi2SetFMUstate", exc) from None
         inst.read_outputs()
         saved = checkpoint.components[inst.name]["outputs"]
-        for kind, (names, _, values) in inst.outputs.items():
-            for name, got, was in zip(names, values, saved.get(kind, [])):
+        for kind, (names, values) in inst.outputs.items():
+            for name, got, was in zip(names, values.tolist(), saved.get(kind, [])):
                 if not _same(float(got), float(was)):
                     problems.append(f"{inst.name}.{name} is {got!r} after the restore but was {was!r} at the "
                                     "checkpoint (the FMU does not restore its outputs with its state)")

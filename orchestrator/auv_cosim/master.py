@@ -26,13 +26,17 @@ saved, between steps: after step ``k - 1``, before the events of step ``k``; ``o
 the checkpoint and steps on from its step ``k`` (recording ``t_k`` first); only the events at steps ``>= k``
 are applied. The loop does no extra work per step for either.
 
-Value references are read and written in one batch per FMU and type, through preallocated ctypes arrays.
+The master keeps one row (time, then every FMU's outputs): each FMU writes its Real outputs straight into it
+with one ``fmi2GetReal`` per step, and each Real input is set straight from it, one ``fmi2SetReal`` per run of
+side-by-side sources (Integer and Boolean values go through small ctypes buffers). The per-step calls go to
+the FMU's own functions, not through fmpy's Python wrappers.
 FMI status: ``Warning`` is logged and the run goes on; ``Discard``, ``Error`` and ``Fatal`` stop the run with a
 :class:`StepError` naming the FMU, the time, the status and the FMU's own messages. Everything recorded up
 to that point is already on disk. Ctrl-C stops the run at the end of the current step.
 """
 from __future__ import annotations
 
+import ctypes
 import functools
 import logging
 import math
@@ -43,6 +47,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
@@ -97,30 +102,39 @@ class RunReport:
 
 
 class _Batch:
-    """Value references of one FMU and one type, with preallocated ctypes arrays for one-call get/set."""
+    """Value references of one FMU and one type, read or written in one call of the FMU's own function
+    (``fmu.dll``, whose argument types fmpy declared; no Python wrapper per call). ``buf`` holds the values:
+    a ctypes array of its own, or a pointer into the master's row, which the FMU then reads or fills
+    directly."""
 
-    def __init__(self, fmu: FMU2Slave, kind: str, vrs: Sequence[int]):
+    def __init__(self, fmu: FMU2Slave, kind: str, vrs: Sequence[int], buf: Any = None):
         n = len(vrs)
         self.kind = kind
         self.n = n
         self.vr = (fmi2ValueReference * n)(*vrs)
-        self.buf = (_CTYPES[kind] * n)()
-        self._get = getattr(fmu, f"fmi2Get{kind}")
-        self._set = getattr(fmu, f"fmi2Set{kind}")
+        self.buf = (_CTYPES[kind] * n)() if buf is None else buf
+        self._get = getattr(fmu.dll, f"fmi2Get{kind}")
+        self._set = getattr(fmu.dll, f"fmi2Set{kind}")
         self._component = fmu.component
-        self.bool = kind == "Boolean"
 
-    def read(self) -> list:
-        self._get(self._component, self.vr, self.n, self.buf)
-        return [int(v != 0) for v in self.buf] if self.bool else self.buf[:]
+    def read(self) -> None:
+        status = self._get(self._component, self.vr, self.n, self.buf)
+        if status > 1:
+            raise FMICallException(f"fmi2Get{self.kind}", status)
 
-    def write(self, values: Sequence) -> None:
-        self.buf[:] = values
-        self._set(self._component, self.vr, self.n, self.buf)
+    def write(self) -> None:
+        status = self._set(self._component, self.vr, self.n, self.buf)
+        if status > 1:
+            raise FMICallException(f"fmi2Set{self.kind}", status)
+
+
+def _pointer(row: np.ndarray, index: int) -> Any:
+    """A ``double *`` to ``row[index]`` (``row`` is float64 and outlives the pointer)."""
+    return ctypes.cast(row.ctypes.data + index * row.itemsize, ctypes.POINTER(ctypes.c_double))
 
 
 class Instance:
-    """One instantiated FMU with its batches of inputs and outputs."""
+    """One instantiated FMU, its output batches (Real outputs land in the master's row) and input batches."""
 
     def __init__(self, info: ComponentInfo, multiple: int, log_sink: Callable[[str, int, str], None]):
         self.name = info.name
@@ -137,10 +151,16 @@ class Instance:
         )
         self.instantiated = False
         self.initialized = False
-        #: outputs by type: (names, batch, current values list updated in place)
-        self.outputs: dict[str, tuple[list[str], _Batch | None, list]] = {}
-        #: inputs by type: (batch, [(values list of the source, index), ...])
-        self.inputs: dict[str, tuple[_Batch, list[tuple[list, int]]]] = {}
+        #: outputs by type: (names, values), ``values`` a numpy view of this FMU's part of the master's row
+        #: (Real) or an array of its own (Integer, Boolean: 0/1), updated in place by :meth:`read_outputs`
+        self.outputs: dict[str, tuple[list[str], np.ndarray]] = {}
+        #: per-step work, bound by :meth:`bind_outputs` and the master's wiring
+        self._reads: list[Callable[[], None]] = []
+        #: Integer and Boolean outputs: (row part, values, the batch's buffer as int32, is Boolean)
+        self._copies: list[tuple[np.ndarray, np.ndarray, np.ndarray, bool]] = []
+        #: where each type's outputs start in the master's row
+        self.offsets: dict[str, int] = {}
+        self._writes: list[Callable[[], None]] = []
 
     def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
         self.messages.append((status, message))
@@ -155,19 +175,49 @@ class Instance:
     def instantiate(self) -> None:
         self.fmu.instantiate(visible=False, callbacks=self.callbacks, loggingOn=True)
         self.instantiated = True
+        self.do_step = self.fmu.dll.fmi2DoStep
+        self.component = self.fmu.component
+
+    def output_names(self, kind: str) -> list[str]:
+        return [v.name for v in self.info.md.modelVariables if v.causality == "output" and v.type == kind]
+
+    def bind_outputs(self, row: np.ndarray, offset: int) -> int:
+        """Make ``row[offset:...]`` this FMU's outputs, Real, Integer, Boolean in that order; return the end."""
+        self._reads.clear()
+        self._copies.clear()
         for kind in SIGNAL_TYPES:
-            names = [v.name for v in self.info.md.modelVariables if v.causality == "output" and v.type == kind]
-            vrs = [self.info.variables[n].valueReference for n in names]
-            self.outputs[kind] = (names, _Batch(self.fmu, kind, vrs) if names else None, [0] * len(names))
+            names = self.output_names(kind)
+            n = len(names)
+            self.offsets[kind] = offset
+            part = row[offset:offset + n]
+            vrs = [self.info.variables[name].valueReference for name in names]
+            if kind == "Real":
+                values = part
+                if n:
+                    self._reads.append(_Batch(self.fmu, kind, vrs, _pointer(row, offset)).read)
+            else:
+                values = np.zeros(n, dtype=np.int64)
+                if n:
+                    batch = _Batch(self.fmu, kind, vrs)
+                    self._reads.append(batch.read)
+                    self._copies.append((part, values, np.frombuffer(batch.buf, dtype=np.int32),
+                                         kind == "Boolean"))
+            self.outputs[kind] = (names, values)
+            offset += n
+        return offset
 
     def read_outputs(self) -> None:
-        for _, batch, values in self.outputs.values():
-            if batch is not None:
-                values[:] = batch.read()
+        for read in self._reads:
+            read()
+        for part, values, raw, boolean in self._copies:
+            values[:] = raw
+            if boolean:
+                values[:] = values != 0
+            part[:] = values
 
     def set_inputs(self) -> None:
-        for batch, sources in self.inputs.values():
-            batch.write([src[i] for src, i in sources])
+        for write in self._writes:
+            write()
 
     def set_value(self, variable: str, value: Value) -> None:
         var = self.info.variables[variable]
@@ -191,11 +241,41 @@ class Instance:
             forget_instance(self.name)
 
 
+#: Real inputs of one FMU are set in at most this many calls, one per run of side-by-side sources.
+MAX_RUNS = 3
+
+
+def _gathered_write(fmu: FMU2Slave, row: np.ndarray, entries: list[tuple]) -> Callable[[], None]:
+    """Set Real inputs whose sources are scattered over the row: gather them, then one call."""
+    where = np.array([at for *_, at in entries], dtype=np.intp)
+    buf = np.zeros(len(entries))
+    batch = _Batch(fmu, "Real", [vr for vr, *_ in entries], _pointer(buf, 0))
+
+    def write() -> None:
+        np.take(row, where, out=buf)
+        batch.write()
+
+    write.buffer = buf  # keeps the array the pointer points into alive
+    return write
+
+
+def _python_write(batch: _Batch, sources: list[tuple[np.ndarray, int]]) -> Callable[[], None]:
+    """Set Integer or Boolean inputs from their sources' values."""
+
+    def write() -> None:
+        batch.buf[:] = [int(values[i]) for values, i in sources]
+        batch.write()
+
+    return write
+
+
 class Master:
     """Run a checked :class:`Wiring` with fixed steps; stream rows to ``sink(row)``.
 
     ``sink`` receives ``[t, *values]`` for :attr:`columns` at ``t0`` and after every ``output_every``-th base
-    step. Call :meth:`run` once.
+    step, as a new list each time. ``array_sink``, if given, is called instead with the master's row itself,
+    a float64 numpy array that the next step overwrites (copy what you keep): it saves building a list.
+    Call :meth:`run` once.
 
     ``checkpoint_at``: base steps at which :meth:`checkpoint` is handed to ``on_checkpoint``; ``restore``: a
     checkpoint to continue from (see the module docstring).
@@ -204,10 +284,11 @@ class Master:
     def __init__(self, wiring: Wiring, settings: RunSettings, sink: Callable[[list], None] | None = None,
                  progress: Callable[[int, int], None] | None = None, *,
                  checkpoint_at: Sequence[int] = (), on_checkpoint: Callable[[Checkpoint], None] | None = None,
-                 restore: Checkpoint | None = None):
+                 restore: Checkpoint | None = None, array_sink: Callable[[np.ndarray], None] | None = None):
         self.wiring = wiring
         self.settings = settings
         self.sink = sink or (lambda row: None)
+        self.array_sink = array_sink
         self.progress = progress
         self.warnings: list[str] = []
         self.checkpoint_at = sorted(set(checkpoint_at))
@@ -303,33 +384,52 @@ class Master:
 
     # ----------------------------------------------------------------------------------------------------------
 
+    def _row_layout(self) -> None:
+        """The row: time, then every FMU's outputs (Real, Integer, Boolean) in component order. The FMUs
+        write their Real outputs straight into it, and Real inputs are read straight from it."""
+        self.columns = []
+        self.column_kinds = ""
+        for inst in self.instances:
+            for kind in SIGNAL_TYPES:
+                names = inst.output_names(kind)
+                self.columns += [f"{inst.name}.{n}" for n in names]
+                self.column_kinds += ("r" if kind == "Real" else "i") * len(names)
+        self.row = np.zeros(1 + len(self.columns))
+        self._integer_columns = [i + 1 for i, c in enumerate(self.column_kinds) if c == "i"]
+        offset = 1
+        for inst in self.instances:
+            offset = inst.bind_outputs(self.row, offset)
+
     def _connect(self) -> None:
-        """Resolve every connection to (source values list, index) -> destination batch."""
-        grouped: dict[tuple[str, str], list[tuple[int, list, int]]] = {}
+        """Bind every connection. A destination's Real inputs are set in one call per run of inputs whose
+        sources sit side by side in the row, straight from the row; with more than :data:`MAX_RUNS` runs they
+        are gathered into one buffer first. Integer and Boolean inputs are gathered in Python."""
+        grouped: dict[tuple[str, str], list[tuple[int, np.ndarray, int, int]]] = {}
         for conn in self.wiring.connections:
             src = self.by_name[conn.start.component]
             dst_var = self.wiring.variable(conn.end)
             kind = "Integer" if dst_var.type == "Enumeration" else dst_var.type
-            names, _, values = src.outputs[kind]
+            names, values = src.outputs[kind]
+            idx = names.index(conn.start.variable)
             grouped.setdefault((conn.end.component, kind), []).append(
-                (dst_var.valueReference, values, names.index(conn.start.variable)))
+                (dst_var.valueReference, values, idx, src.offsets[kind] + idx))
+        row = self.row
         for (comp, kind), entries in grouped.items():
             inst = self.by_name[comp]
-            inst.inputs[kind] = (_Batch(inst.fmu, kind, [vr for vr, _, _ in entries]),
-                                 [(values, idx) for _, values, idx in entries])
-
-    def _row_layout(self) -> list[list]:
-        self.columns = []
-        self.column_kinds = ""
-        parts = []
-        for inst in self.instances:
-            for kind in SIGNAL_TYPES:
-                names, _, values = inst.outputs[kind]
-                self.columns += [f"{inst.name}.{n}" for n in names]
-                self.column_kinds += ("r" if kind == "Real" else "i") * len(names)
-                if names:
-                    parts.append(values)
-        return parts
+            if kind == "Real":
+                runs: list[tuple[list[int], int]] = []
+                for vr, _, _, at in entries:
+                    if runs and runs[-1][1] + len(runs[-1][0]) == at:
+                        runs[-1][0].append(vr)
+                    else:
+                        runs.append(([vr], at))
+                if len(runs) <= MAX_RUNS:
+                    inst._writes += [_Batch(inst.fmu, kind, vrs, _pointer(row, at)).write for vrs, at in runs]
+                else:
+                    inst._writes.append(_gathered_write(inst.fmu, row, entries))
+            else:
+                inst._writes.append(_python_write(_Batch(inst.fmu, kind, [vr for vr, *_ in entries]),
+                                                  [(values, idx) for _, values, idx, _ in entries]))
 
     def setup(self) -> None:
         """Instantiate, set start values and initialize every FMU (see the module docstring for the order)."""
@@ -341,6 +441,7 @@ class Master:
             except Exception as exc:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
                 raise StepError(inst.name, t0, "instantiation failed", "fmi2Instantiate",
                                 inst.recent_errors() or [str(exc)]) from None
+        self._row_layout()
         self._connect()
         for inst in self.instances:
             fn = "fmi2SetupExperiment"
@@ -388,8 +489,10 @@ class Master:
             if self.restore is not None:
                 k = self._at_step = restore_state(self, self.restore)
             k0 = k
-            parts = self._row_layout()
-            self.sink([t0 + k0 * h, *[v for p in parts for v in p]])
+            record = self._recorder()
+            row = self.row
+            row[0] = t0 + k0 * h
+            record()
             rows += 1
             # what happens before the step that starts at t_k: checkpoints first, then events
             events: dict[int, list[Callable[[], None]]] = {}
@@ -400,31 +503,36 @@ class Master:
                     events.setdefault(ev.step, []).append(functools.partial(self._apply, ev))
             jacobi = s.algorithm == "jacobi"
             instances = self.instances
+            for inst in instances:
+                inst.h = inst.multiple * h
+            single_rate = all(inst.multiple == 1 for inst in instances)
             every = s.output_every
             report_every = max(1, n // 200)
-            sink = self.sink
             for k in range(k0, n):
                 t = t0 + k * h
-                for action in events.get(k, ()):
-                    action()
-                due = [i for i in instances if k % i.multiple == 0]
+                if k in events:
+                    for action in events[k]:
+                        action()
+                due = instances if single_rate else [i for i in instances if k % i.multiple == 0]
                 if jacobi:
                     for inst in due:
                         inst.set_inputs()
                     for inst in due:
-                        self._step(inst, t, inst.multiple * h)
+                        code = inst.do_step(inst.component, t, inst.h, 1)
+                        if code:
+                            self._step_status(inst, t, code)
                     for inst in due:
                         inst.read_outputs()
                 else:
                     for inst in due:
                         inst.set_inputs()
-                        self._step(inst, t, inst.multiple * h)
+                        code = inst.do_step(inst.component, t, inst.h, 1)
+                        if code:
+                            self._step_status(inst, t, code)
                         inst.read_outputs()
                 if (k + 1) % every == 0:
-                    row = [t0 + (k + 1) * h]
-                    for p in parts:
-                        row += p
-                    sink(row)
+                    row[0] = t0 + (k + 1) * h
+                    record()
                     rows += 1
                 if self.progress is not None and (k + 1) % report_every == 0:
                     self.progress(k + 1, n)
@@ -449,15 +557,31 @@ class Master:
             self.report = RunReport(status, k, k * h, _time.perf_counter() - wall0, rows, error, self.warnings)
         return self.report
 
-    def _step(self, inst: Instance, t: float, h: float) -> None:
-        try:
-            status = inst.fmu.fmi2DoStep(inst.fmu.component, t, h, 1)
-        except FMICallException as exc:
-            raise self._fail(inst, t, "fmi2DoStep", exc) from None
+    def _step_status(self, inst: Instance, t: float, status: int) -> None:
+        """Act on a doStep status other than OK: log a Warning, raise :class:`StepError` for the rest."""
         if status == 1:
             msg = f"{inst.name}: fmi2DoStep returned Warning at t = {t:.6g} s: " + " | ".join(inst.recent_errors())
             self.warnings.append(msg)
             log.warning(msg)
+        else:
+            raise self._fail(inst, t, "fmi2DoStep", FMICallException("fmi2DoStep", status))
+
+    def _recorder(self) -> Callable[[], None]:
+        """What hands the current row on: to ``array_sink`` as the row array itself (valid during the call
+        only), or else to ``sink`` as a fresh list (Integer and Boolean columns as ints)."""
+        row = self.row
+        if self.array_sink is not None:
+            array_sink = self.array_sink
+            return lambda: array_sink(row)
+        sink, integers = self.sink, self._integer_columns
+
+        def to_list() -> None:
+            values = row.tolist()
+            for i in integers:
+                values[i] = int(values[i])
+            sink(values)
+
+        return to_list
 
     # ----------------------------------------------------------------------------------------------------------
 

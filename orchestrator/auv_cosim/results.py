@@ -88,6 +88,13 @@ class CsvPipe:
         self._send(self._pack(*row))
         self.rows += 1
 
+    def write_array(self, row: np.ndarray) -> None:
+        """Write a row given as a contiguous float64 array, without packing it."""
+        sent = os.write(self._fd, row)
+        if sent < row.nbytes:
+            self._send(row.tobytes()[sent:])
+        self.rows += 1
+
     def close(self) -> None:
         """Close the pipe and wait until the child has written every row."""
         if self._proc.stdin and not self._proc.stdin.closed:

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import __version__
 from .checkpoint import Checkpoint, load_checkpoint, steps_of
 from .errors import StepError
@@ -99,7 +101,7 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
         stream = None
         try:
             stream = _LazyCsv(csv_path, master, settings.n_steps // settings.output_every + 1)
-            master.sink = stream.write
+            master.array_sink = stream.write_array
             try:
                 master.run()
             except StepError as exc:
@@ -137,14 +139,26 @@ class _LazyCsv:
         self.path, self.master, self.stream = path, master, None
         self.expected_rows = expected_rows
 
-    def write(self, row: list) -> None:
+    def write_array(self, row: np.ndarray) -> None:
+        """The master's row array (see ``Master.array_sink``)."""
         if self.stream is None:
             m = self.master
             if self.expected_rows > PIPE_ROWS:
                 self.stream = CsvPipe(self.path, m.columns, m.column_kinds)
+                self.write_array = self.stream.write_array
             else:
                 self.stream = CsvStream(self.path, m.columns)
-        self.stream.write(row)
+                integers = m._integer_columns
+                write = self.stream.write
+
+                def as_list(values: np.ndarray) -> None:
+                    out = values.tolist()
+                    for i in integers:
+                        out[i] = int(out[i])
+                    write(out)
+
+                self.write_array = as_list
+        self.write_array(row)
 
     def close(self) -> None:
         if self.stream is not None:
