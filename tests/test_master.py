@@ -60,6 +60,11 @@ def test_summary_and_metrics_are_written(paper_scenario):
                 "chattering_index", "max_attitude_error_after_entry"):
         assert key in m
     assert m["kappa_r"] == 0.2
+    # summarised while recording (metrics.RowFeed): the same as reading the results file back
+    from auv_cosim.metrics import summarize_csv
+
+    assert m["time_to_enter"] is not None
+    assert m == json.loads(json.dumps(summarize_csv(result.csv, kappa_r=0.2)))
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ import logging
 import shutil
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -100,7 +100,7 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
         failure: StepError | None = None
         stream = None
         try:
-            stream = _LazyCsv(csv_path, master, settings.n_steps // settings.output_every + 1)
+            stream = _LazyCsv(csv_path, master, settings.n_steps // settings.output_every + 1, _kappa_r(wiring))
             master.array_sink = stream.write_array
             try:
                 master.run()
@@ -114,7 +114,7 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
         report = master.report
         result = RunResult(scenario, report, csv_path, summary_path, checkpoints=saved, restored_from=None if
                            start is None else {"step": start.step, "time": start.time, "identity": start.identity})
-        result.metrics = _metrics(csv_path, wiring) if report.rows > 1 else {}
+        result.metrics = stream.metrics() if report.rows > 1 else {}
         write_json(summary_path, summary_of(result, wiring))
         if figures and report.rows > 1:
             from .figures import scenario_figures
@@ -133,36 +133,66 @@ PIPE_ROWS = 2000
 
 
 class _LazyCsv:
-    """Opens the CSV at the first row, when the master knows its columns."""
+    """Opens the CSV at the first row, when the master knows its columns, and feeds the region-tracking
+    metrics (:class:`~.metrics.RowFeed`) with the same rows when the system has the paper's signals."""
 
-    def __init__(self, path: Path, master: Master, expected_rows: int):
+    def __init__(self, path: Path, master: Master, expected_rows: int, kappa_r: float | None):
         self.path, self.master, self.stream = path, master, None
         self.expected_rows = expected_rows
+        self.kappa_r = kappa_r
+        self.feed = None
+        self._write: Callable[[np.ndarray], None] = self._open
 
     def write_array(self, row: np.ndarray) -> None:
         """The master's row array (see ``Master.array_sink``)."""
-        if self.stream is None:
-            m = self.master
-            if self.expected_rows > PIPE_ROWS:
-                self.stream = CsvPipe(self.path, m.columns, m.column_kinds)
-                self.write_array = self.stream.write_array
-            else:
-                self.stream = CsvStream(self.path, m.columns)
-                integers = m._integer_columns
-                write = self.stream.write
+        self._write(row)
 
-                def as_list(values: np.ndarray) -> None:
-                    out = values.tolist()
-                    for i in integers:
-                        out[i] = int(out[i])
-                    write(out)
+    def _open(self, row: np.ndarray) -> None:
+        """The first row: open the CSV writer and the metrics feed, then write it."""
+        from . import metrics
 
-                self.write_array = as_list
-        self.write_array(row)
+        m = self.master
+        if self.expected_rows > PIPE_ROWS:
+            self.stream = CsvPipe(self.path, m.columns, m.column_kinds)
+            write = self.stream.write_array
+        else:
+            self.stream = CsvStream(self.path, m.columns)
+            write = _as_list(self.stream.write, m._integer_columns)
+        if self.kappa_r is not None:
+            try:
+                self.feed = metrics.RowFeed(m.columns, self.kappa_r)
+            except KeyError as exc:
+                log.info("no region-tracking metrics: %s", exc)
+        if self.feed is not None:
+            add = self.feed.add
+
+            def write_both(values: np.ndarray) -> None:
+                write(values)
+                add(values)
+
+            self._write = write_both
+        else:
+            self._write = write
+        self._write(row)
+
+    def metrics(self) -> dict[str, Any]:
+        return self.feed.result() if self.feed is not None else {}
 
     def close(self) -> None:
         if self.stream is not None:
             self.stream.close()
+
+
+def _as_list(write: Callable[[list], None], integers: list[int]) -> Callable[[np.ndarray], None]:
+    """A row array as a list, Integer and Boolean columns as ints."""
+
+    def as_list(values: np.ndarray) -> None:
+        out = values.tolist()
+        for i in integers:
+            out[i] = int(out[i])
+        write(out)
+
+    return as_list
 
 
 def _kappa_r(wiring: Wiring) -> float | None:
@@ -174,21 +204,6 @@ def _kappa_r(wiring: Wiring) -> float | None:
     if value is None and "kappa_r" in comp.variables:
         value = float(comp.variables["kappa_r"].start)
     return value
-
-
-def _metrics(csv_path: Path, wiring: Wiring) -> dict[str, Any]:
-    """The region-tracking metrics, read from the CSV a chunk at a time, when the system has the paper's
-    signals (else an empty dict)."""
-    from . import metrics
-
-    kappa_r = _kappa_r(wiring)
-    if kappa_r is None:
-        return {}
-    try:
-        return metrics.summarize_csv(csv_path, kappa_r=kappa_r)
-    except KeyError as exc:
-        log.info("no region-tracking metrics: %s", exc)
-        return {}
 
 
 def summary_of(result: RunResult, wiring: Wiring) -> dict[str, Any]:
