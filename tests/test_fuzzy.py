@@ -1,6 +1,8 @@
 """The Mamdani fuzzy gain: membership functions, the rule base as data, exact centroid, scikit-fuzzy oracle."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -80,7 +82,9 @@ def test_gain_scales_its_inputs_and_maps_the_output_range():
         s, sd = rng.normal(size=6) * 0.3, rng.normal(size=6)
         K = g.gain(list(s), list(sd))
         u = g.normalized(np.clip(s / s_scale, -1, 1), np.clip(sd / sd_scale, -1, 1))
-        np.testing.assert_allclose(K, np.array(K_min) + (np.array(K_max) - K_min) * u, rtol=1e-15)
+        # gain runs the generated scalar inference, normalized the numpy one: the centroid's sums are taken in
+        # different orders (BLAS has its own), so they agree to a few units in the last place, not exactly
+        np.testing.assert_allclose(K, np.array(K_min) + (np.array(K_max) - K_min) * u, rtol=1e-14)
         assert all(isinstance(k, float) for k in K)
         lo = np.array(K_min) + (np.array(K_max) - K_min) / 6
         hi = np.array(K_max) - (np.array(K_max) - K_min) / 6
@@ -159,3 +163,72 @@ def test_bad_scales_and_ranges_are_reported_together():
         FuzzyGain([0.0] * 6, ONES, [2.0] * 6, ONES)
     assert len(info.value.problems) == 2
     assert "must be > 0" in str(info.value) and "K_min <= K_max" in str(info.value)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the generated scalar inference (gain) against the vectorised numpy one (gain_vectorized, normalized)
+
+SET_VARIANTS = [
+    ((-0.5, 0.0, 0.5), (-0.6, -0.3, 0.0, 0.3, 0.6), (0.0, 0.5, 1.0)),  # the defaults
+    ((-0.8, 0.1, 0.35), (-0.9, -0.45, 0.05, 0.2, 0.75), (0.1, 0.35, 0.8)),  # asymmetric, output shoulders
+    ((-1.0, 0.0, 1.0), (-1.0, -0.5, 0.0, 0.5, 1.0), (0.0, 0.2, 1.0)),  # sets reaching the clip limits
+    ((-0.1, 0.0, 0.1), (-0.03, -0.02, 0.0, 0.7, 0.71), (0.45, 0.5, 0.55)),  # narrow sets
+]
+
+
+def edge_inputs(breakpoints, rng, n):
+    """Every breakpoint, the values one ulp either side of it, the clip limits, and random values."""
+    pts = [*breakpoints, -1.0, 1.0, 0.0]
+    pts += [math.nextafter(b, d) for b in pts for d in (-math.inf, math.inf)]
+    return np.concatenate([np.array(pts), rng.uniform(-1.3, 1.3, n)])
+
+
+@pytest.mark.parametrize("s_bp,sd_bp,K_bp", SET_VARIANTS)
+def test_generated_inference_matches_the_vectorised_one(s_bp, sd_bp, K_bp):
+    rng = np.random.default_rng(17)
+    g = FuzzyGain(ONES, ONES, [0.0] * 6, ONES, s_bp, sd_bp, K_bp)
+    xs, ys = edge_inputs(s_bp, rng, 60), edge_inputs(sd_bp, rng, 60)
+    X, Y = (a.ravel() for a in np.meshgrid(xs, ys))  # every pair of cells, every edge against every edge
+    ours = np.array([g.gain(X[k:k + 6].tolist(), Y[k:k + 6].tolist()) for k in range(0, len(X) - 5, 6)]).ravel()
+    n = len(ours)
+    np.testing.assert_allclose(ours, g.normalized(X[:n], Y[:n]), rtol=1e-12, atol=1e-14)
+
+
+def test_generated_gain_in_physical_units_matches_the_vectorised_one():
+    s_scale = [0.2, 0.3, 0.1, 0.5, 0.4, 0.2]
+    sd_scale = [0.5, 0.6, 0.4, 1.0, 2.0, 1.5]
+    K_min = [5.0, 4.0, 6.0, 1.0, 0.5, 2.0]
+    K_max = [60.0, 50.0, 40.0, 10.0, 5.0, 2.0]
+    g = FuzzyGain(s_scale, sd_scale, K_min, K_max)
+    rng = np.random.default_rng(18)
+    for scale in (1e-4, 0.05, 0.3, 3.0, 1e300):
+        for _ in range(100):
+            s, sd = (rng.normal(size=6) * scale).tolist(), (rng.normal(size=6) * scale * 3).tolist()
+            K = g.gain(s, sd)
+            assert isinstance(K, list) and all(type(k) is float for k in K)
+            np.testing.assert_allclose(K, g.gain_vectorized(s, sd), rtol=1e-12, atol=1e-12)
+
+
+def test_generated_gain_with_another_rule_table_and_two_dofs():
+    table = {"N": ("S", "M", "B", "B", "M"), "Z": ("M", "S", "S", "S", "M"), "P": ("B", "B", "M", "S", "S")}
+    g = FuzzyGain([0.3, 0.1], [1.0, 0.2], [1.0, 0.0], [9.0, 4.0], rule_table=table)
+    rng = np.random.default_rng(19)
+    for _ in range(500):
+        s, sd = rng.normal(size=2).tolist(), rng.normal(size=2).tolist()
+        np.testing.assert_allclose(g.gain(s, sd), g.gain_vectorized(s, sd), rtol=1e-12, atol=1e-12)
+
+
+def test_generated_gain_propagates_nan_and_clips_infinities_like_numpy():
+    g = unit_gain()
+    s, sd = [0.1, math.nan, 0.3, math.inf, -math.inf, 0.0], [0.0, 0.2, math.nan, -math.inf, 0.5, math.inf]
+    K, ref = g.gain(s, sd), g.gain_vectorized(s, sd)
+    assert [math.isnan(k) for k in K] == [math.isnan(k) for k in ref] == [False, True, True, False, False, False]
+    np.testing.assert_allclose([k for k in K if k == k], [k for k in ref if k == k], rtol=1e-12)
+    s = [math.inf, -math.inf, 5.0, -5.0, 1e308, -1e308]
+    np.testing.assert_allclose(g.gain(s, s[::-1]), g.gain_vectorized(s, s[::-1]), rtol=1e-12)
+
+
+def test_generated_source_is_kept():
+    g = unit_gain()
+    assert "def centroid(x, y):" in g.source and "def gain(s, s_dot):" in g.source
+    assert "np." not in g.source

@@ -46,6 +46,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from auvsim_vehicle.errors import ConfigError
 
+from .codegen import Partition, compile_gain
+
 S_LABELS: tuple[str, ...] = ("N", "Z", "P")
 """Sets of the normalised sliding variable ``s`` (negative, zero, positive)."""
 S_DOT_LABELS: tuple[str, ...] = ("NB", "NS", "ZE", "PS", "PB")
@@ -105,6 +107,10 @@ def ramp_coefficients(breakpoints: Sequence[float]) -> tuple[NDArray[np.float64]
             C[k] = -1.0 / (c[k + 1] - c[k])
             D[k] = -c[k + 1] * C[k]
     return A, B, C, D
+
+
+def _partition(breakpoints: Sequence[float]) -> Partition:
+    return Partition(tuple(breakpoints), *(tuple(float(v) for v in r) for r in ramp_coefficients(breakpoints)))
 
 
 def membership(x: ArrayLike, breakpoints: Sequence[float]) -> NDArray[np.float64]:
@@ -210,6 +216,14 @@ class FuzzyGain:
         self._take = np.array([[i] * ns + [n + i] * nd for i in range(n)])
         self._K_min = np.array(K_min, dtype=float)
         self._K_range = np.array(K_max, dtype=float) - self._K_min
+        # the generated scalar inference of gain() (auvsim_control.codegen) from the same sets and rules
+        self.s_partition = _partition(self.s_breakpoints)
+        self.s_dot_partition = _partition(self.s_dot_breakpoints)
+        self.rules: tuple[tuple[int, int, int], ...] = tuple(rules)
+        """``(o, i, j)``: the rule "s set i and s_dot set j -> gain set o", sorted by o."""
+        self.n_out = len(K_LABELS)
+        self.source, self._centroid, self._gain = compile_gain(self)
+        """:attr:`source`: the generated Python of :meth:`gain`."""
 
     def normalized(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
         """Crisp normalised gain ``u*`` in [0, 1] for normalised inputs ``x`` (s) and ``y`` (s_dot), shape (m,).
@@ -232,7 +246,18 @@ class FuzzyGain:
         return am[:, 1] / am[:, 0]
 
     def gain(self, s: Sequence[float], s_dot: Sequence[float]) -> list[float]:
-        """``K`` (n_dof floats, N or N m) for the sliding variable ``s`` and its rate ``s_dot`` (floats)."""
+        """``K`` (n_dof floats, N or N m) for the sliding variable ``s`` and its rate ``s_dot`` (floats).
+
+        Runs the scalar inference generated for these sets (:attr:`source`, see :mod:`auvsim_control.codegen`):
+        the numbers of :meth:`gain_vectorized` to rounding, at a fraction of its cost. An input that is NaN
+        goes to :meth:`gain_vectorized`, which propagates it.
+        """
+        K = self._gain(s, s_dot)
+        return self.gain_vectorized(s, s_dot) if K is None else K
+
+    def gain_vectorized(self, s: Sequence[float], s_dot: Sequence[float]) -> list[float]:
+        """:meth:`gain` by the vectorised numpy inference of :meth:`normalized`: the readable formulation, and
+        the reference the generated :meth:`gain` is tested against."""
         z = np.array([*s, *s_dot]) * self._inv_scale
         np.minimum(z, 1.0, out=z)
         np.maximum(z, -1.0, out=z)
