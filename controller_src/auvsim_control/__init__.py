@@ -7,10 +7,12 @@ Modules, one concern each:
 * :mod:`.sliding_mode` ``J`` applied to vectors, filtered differences, ``tau_eq``, the switching term
 * :mod:`.reference`    the moving region's centre on a straight line, constant attitude
 * :mod:`.nominal`      the controller's nominal vehicle model with a mismatch factor
-* :mod:`.controller`   the validated parameters, one sample of the control law, its sampling schedule, state
+* :mod:`.controller`   the validated parameters, one sample of the control law, its sampling schedule, state;
+                       :class:`Controller` runs generated code, :class:`ReadableController` the readable law
+* :mod:`.codegen`      the straight-line Python of a sample and of the fuzzy gain, generated per parameter set
 * :mod:`.fmu_slave`    the pythonfmu wrapper FuzzySMC (the only module that imports pythonfmu)
 """
-from .controller import MODES, Controller, ControllerOutput, ControllerParameters, sample_indices
+from .controller import MODES, Controller, ControllerOutput, ControllerParameters, ReadableController, sample_indices
 from .fuzzy import RULE_TABLE, FuzzyGain
 
 __all__ = [
@@ -20,5 +22,6 @@ __all__ = [
     "ControllerOutput",
     "ControllerParameters",
     "FuzzyGain",
+    "ReadableController",
     "sample_indices",
 ]

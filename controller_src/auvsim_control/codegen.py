@@ -1,24 +1,32 @@
-"""Straight-line Python for the controller's fuzzy gain, generated per parameter set and compiled once.
+"""Straight-line Python for the controller's hot path, generated per parameter set and compiled once.
 
 Why. CPython pays a fixed cost for every operation and numpy a much larger one (about a microsecond) for every
 call, so on the controller's 6-vectors the overhead, not the arithmetic, is what a sample costs. The readable
-formulation (:meth:`FuzzyGain.gain_vectorized <auvsim_control.fuzzy.FuzzyGain.gain_vectorized>`) runs the
-fuzzy inference as some twenty numpy calls on (6, 15) arrays. This module writes the same equations out as
-plain Python on floats, every parameter a literal, in the manner of :mod:`auvsim_vehicle.codegen`:
+formulation (:class:`~auvsim_control.controller.ReadableController` and :meth:`FuzzyGain.gain_vectorized
+<auvsim_control.fuzzy.FuzzyGain.gain_vectorized>`) builds a tuple or a list at every step, calls a small
+function per step and per DOF, and runs the fuzzy inference as some twenty numpy calls on (6, 15) arrays. This
+module writes the same equations out as plain Python on floats, every parameter a literal, in the manner of
+:mod:`auvsim_vehicle.codegen`:
 
 * :func:`centroid_source`: ``centroid(x, y)``, the Mamdani inference of one DOF (see below);
 * :func:`gain_source`: ``gain(s, s_dot)`` of a :class:`~auvsim_control.fuzzy.FuzzyGain`: normalise, clip, call
-  ``centroid`` and map onto ``[K_min, K_max]``, for every DOF.
+  ``centroid`` and map onto ``[K_min, K_max]``, for every DOF;
+* :func:`sample_source`: ``sample(ctrl, t, eta, nu)``, one whole sample of the control law of a
+  :class:`~auvsim_control.controller.Controller`: the checks, the reference, the region error and its bounds,
+  ``J^-1`` and ``J^T``, the filters, the gain, the switching term, the nominal model's inverse dynamics
+  (the vehicle core's generated function) and the commit.
 
-The generated text is kept (``FuzzyGain.source``) so it can be read; code objects are cached by source.
-``tests/test_fuzzy.py`` checks the generated code against the readable formulation on random and edge-case
-inputs.
+The generated text is kept (``Controller.source``, ``FuzzyGain.source``) so it can be read; code objects are
+cached by source. ``tests/test_controller_fast.py`` and ``tests/test_fuzzy.py`` check the generated code
+against the readable formulation across modes, parameter sets, random and edge-case inputs and errors.
 
 Same results. Every expression is written as the readable code evaluates it, operand for operand, so it
-rounds identically; the one difference is the fuzzy centroid: the readable code takes ``features @ W``
-through BLAS, whose summation order (and fused multiply-adds) is its own; the generated code sums Horner
-forms of the same polynomials, and the two agree to a few units in the last place (both are within about
-1e-15 of the exact centroid).
+rounds identically: ``s``, ``v_r``, the filter memories, ``eta_d``, the region values and, outside the fuzzy
+modes, ``K`` and ``tau`` are bit for bit those of the readable code (the sign of a zero included). Constants are
+folded only where that is exact (``1.0 * x``, ``x - 0.0``, products of literals). The one difference is the
+fuzzy centroid: the readable code takes ``features @ W`` through BLAS, whose summation order (and fused
+multiply-adds) is its own; the generated code sums Horner forms of the same polynomials, and the two agree
+to a few units in the last place (both are within about 1e-15 of the exact centroid).
 
 The fuzzy inference on scalars. The memberships of one input form a Ruspini partition, so in the cell
 ``c_k <= x < c_(k+1)`` only the sets ``k`` and ``k + 1`` are non-zero, and of the 15 rules at most 4 fire.
@@ -38,7 +46,12 @@ import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+from auvsim_vehicle.dynamics import check_finite
+from auvsim_vehicle.errors import StateError
+from auvsim_vehicle.kinematics import COS_THETA_MIN, check_theta
+
 if TYPE_CHECKING:  # pragma: no cover
+    from .controller import Controller
     from .fuzzy import FuzzyGain
 
 
@@ -308,3 +321,228 @@ def compile_gain(fuzzy: FuzzyGain) -> tuple[str, Callable[..., Any], Callable[..
     gain = compile_function(gain_src, "gain", "<auvsim_control.codegen: gain>", {"centroid": centroid})
     return centroid_src + "\n\n" + gain_src, centroid, gain
 
+
+# ---------------------------------------------------------------------------------------------------------------
+# One sample of the control law
+
+
+_ERROR_T = 'raise ValueError(f"sample time must increase: t = {t!r} s after a sample at {t_last!r} s")'
+_ERROR_TAU = ('raise StateError(f"control law gave a non-finite tau = {list(tau)} for eta = {list(eta)}, "\n'
+              '                             f"nu = {list(nu)} at t = {t!r} s")')
+
+
+def _vec(prefix: str) -> list[str]:
+    return [f"{prefix}{i}" for i in range(6)]
+
+
+def _tuple(names: Sequence[str]) -> str:
+    return f"({', '.join(names)})"
+
+
+def _wrap_lines(name: str, expr: str) -> list[str]:
+    """``name = wrap_angle(expr)``. ``remainder(a, 2 pi)`` is ``a`` itself for ``|a| <= pi`` (IEEE remainder is
+    exact and the quotient rounds to 0, a tie to even), so only an angle outside (-pi, pi] is reduced."""
+    pi, two_pi = lit(math.pi), lit(2.0 * math.pi)
+    return [
+        f"    {name} = {expr}",
+        f"    if not -{pi} < {name} <= {pi}:",
+        f"        {name} = remainder({name}, {two_pi})",
+        f"        if {name} == -{pi}:",
+        f"            {name} = {pi}",
+    ]
+
+
+def sample_source(ctrl: Controller) -> str:
+    """Source of ``sample(ctrl, t, eta, nu)``: :meth:`ReadableController.sample
+    <auvsim_control.controller.ReadableController.sample>` written out for the parameters of ``ctrl``.
+
+    Its globals (see :func:`sample_namespace`): the math functions, the error checks, ``inverse_dynamics`` (the
+    nominal model's generated equivalent force), ``centroid`` (the fuzzy inference), ``ControllerOutput``.
+    The section comments name the readable code each block mirrors.
+    """
+    p, ref, region = ctrl.params, ctrl.reference, ctrl.region
+    mode = p.mode
+    L: list[str] = [
+        f"# generated by auvsim_control.codegen.sample_source, mode {mode!r}",
+        "def sample(ctrl, t, eta, nu):",
+        "    x, y, z, phi, theta, psi = eta",
+        "    u, v, w, p, q, r = nu",
+        "    # measurements (check_finite), the sample time, the pitch singularity: before anything changes",
+        "    _n = x + y + z + phi + theta + psi + u + v + w + p + q + r",
+        "    if _n - _n != 0.0:  # some measurement is NaN or infinite (or the sum overflows): find and name it",
+        "        check_finite('eta', eta)",
+        "        check_finite('nu', nu)",
+        "    t_last = ctrl.t_last",
+        "    if t_last is None:",
+        f"        dt = {lit(p.sample_time)}",
+        "    elif t > t_last:",
+        "        dt = t - t_last",
+        "    else:",
+        f"        {_ERROR_T}",
+        "    cth = cos(theta)",
+        f"    if not abs(cth) >= {lit(COS_THETA_MIN)}:",
+        "        check_theta(theta)",
+        "    # Frame: R_zyx and the trigonometry of T_zyx",
+        "    cphi = cos(phi); sphi = sin(phi); sth = sin(theta); cpsi = cos(psi); spsi = sin(psi)",
+        "    r11 = cpsi*cth; r12 = -spsi*cphi + cpsi*sth*sphi; r13 = spsi*sphi + cpsi*cphi*sth",
+        "    r21 = spsi*cth; r22 = cpsi*cphi + sphi*sth*spsi; r23 = -cpsi*sphi + sth*spsi*cphi",
+        "    r31 = -sth; r32 = cth*sphi; r33 = cth*cphi",
+        "    # LineReference.eta_d, pose_error",
+    ]
+    p0, v0, att = ref.start, ref.velocity, ref.attitude
+    L += [f"    {n} = {lit(p0[i])} + {lit(v0[i])}*t" for i, n in enumerate(("xd", "yd", "zd"))]
+    L += ["    dx = x - xd; dy = y - yd; dz = z - zd"]
+    for name, angle, a in (("dphi", "phi", att[0]), ("dth", "theta", att[1]), ("dpsi", "psi", att[2])):
+        L += _wrap_lines(name, angle if a == 0.0 else f"{angle} - {lit(a)}")  # x - 0.0 is x, -0.0 included
+    e2 = region._eps2
+    L += [
+        "    # Region.evaluate",
+        f"    f_p = dx*dx + dy*dy + dz*dz - {lit(region._kappa2)}",
+        f"    f_a0 = dphi*dphi - {lit(e2[0])}; f_a1 = dth*dth - {lit(e2[1])}; f_a2 = dpsi*dpsi - {lit(e2[2])}",
+        "    inside = f_p <= 0.0 and f_a0 <= 0.0 and f_a1 <= 0.0 and f_a2 <= 0.0",
+    ]
+    bounds = _bound_lines(p)
+    if mode == "point":
+        kp, ka = lit(p.k_point_position), lit(p.k_point_attitude)
+        L += [
+            "    # linear_error (point tracking), then bound_region_vector twice",
+            f"    e0 = {kp}*dx; e1 = {kp}*dy; e2 = {kp}*dz; e3 = {ka}*dphi; e4 = {ka}*dth; e5 = {ka}*dpsi",
+        ]
+        L += bounds
+    else:
+        ka = lit(2.0 * region.k_attitude)
+        L += [
+            "    if inside:  # dxi = 0, and both bounds of a zero vector are exactly zero",
+            "        w0 = w1 = w2 = w3 = w4 = w5 = 0.0",
+            "        b0 = b1 = b2 = b3 = b4 = b5 = 0.0",
+            "    else:  # the region error dxi, then bound_region_vector twice",
+            f"        _cp = {lit(2.0 * region.k_position)}*f_p if f_p > 0.0 else 0.0",
+            "        e0 = _cp*dx; e1 = _cp*dy; e2 = _cp*dz",
+            f"        e3 = {ka}*f_a0*dphi if f_a0 > 0.0 else 0.0",
+            f"        e4 = {ka}*f_a1*dth if f_a1 > 0.0 else 0.0",
+            f"        e5 = {ka}*f_a2*dpsi if f_a2 > 0.0 else 0.0",
+        ]
+        L += ["    " + line for line in bounds]
+    ed = ref.eta_d_dot
+    L += [
+        "    # Frame.transpose_times: the region force in the body frame (the pitch was checked above)",
+        "    _tth = sth/cth",
+        "    F0 = r11*b0 + r21*b1 + r31*b2; F1 = r12*b0 + r22*b1 + r32*b2; F2 = r13*b0 + r23*b1 + r33*b2",
+        "    F4 = sphi*_tth*b3 + cphi*b4 + sphi/cth*b5",
+        "    F5 = cphi*_tth*b3 - sphi*b4 + cphi/cth*b5",
+        "    # v_r = Frame.inv_times(eta_d_dot - w), s = nu - v_r",
+        "    " + "; ".join(f"g{i} = {lit(ed[i])} - w{i}" for i in range(6)),
+        "    vr0 = r11*g0 + r21*g1 + r31*g2; vr1 = r12*g0 + r22*g1 + r32*g2; vr2 = r13*g0 + r23*g1 + r33*g2",
+        "    vr3 = g3 - sth*g5; vr4 = cphi*g4 + r32*g5; vr5 = -sphi*g4 + r33*g5",
+        "    s0 = u - vr0; s1 = v - vr1; s2 = w - vr2; s3 = p - vr3; s4 = q - vr4; s5 = r - vr5",
+    ]
+    L += _filter_lines(p.derivative_filter_time)
+    L += _switching_lines(ctrl)
+    tau = ", ".join(f"q{i} + sw{i} - {'b3' if i == 3 else f'F{i}'}" for i in range(6))
+    K = "KSMC" if ctrl.fuzzy is None else _tuple(_vec("K"))
+    L += [
+        "    # equivalent_control: the nominal model's generated inverse dynamics",
+        f"    q0, q1, q2, q3, q4, q5 = inverse_dynamics(phi, theta, nu, {_tuple(_vec('vr'))}, {_tuple(_vec('vd'))})",
+        f"    tau = ({tau})",
+        "    _n = tau[0] + tau[1] + tau[2] + tau[3] + tau[4] + tau[5]",
+        "    if _n - _n != 0.0 and not all(map(isfinite, tau)):",
+        f"        {_ERROR_TAU}",
+        "    # commit: the filter memories, the sample time, the outputs",
+        f"    s = {_tuple(_vec('s'))}",
+        f"    sf.previous = s; sf.value = {_tuple(_vec('sd'))}",
+        f"    vf.previous = {_tuple(_vec('vr'))}; vf.value = {_tuple(_vec('vd'))}",
+        "    ctrl.t_last = t",
+        "    ctrl.n_samples += 1",
+        f"    out = new(ControllerOutput, (tau, (xd, yd, zd, {', '.join(lit(a) for a in att)}), s, {K}, f_p, "
+        "1.0 if inside else 0.0))",
+        "    ctrl.output = out",
+        "    return out",
+    ]
+    return "\n".join(L) + "\n"
+
+
+def _bound_lines(p: Any) -> list[str]:
+    """bound_region_vector of ``e0..e5``: smooth with the alpha scales into ``w`` (approach velocity), clipped
+    into ``b`` (region force; the unit scales of the readable call, ``1.0 * e``, are exact and left out)."""
+    ap, aa = lit(p.alpha_position), lit(p.alpha_attitude)
+    vmax, rmax = lit(p.approach_speed_max), lit(p.approach_rate_max)
+    F, M, F2 = lit(p.region_force_max), lit(p.region_moment_max), lit(p.region_force_max * p.region_force_max)
+    return [
+        f"    w0 = {ap}*e0; w1 = {ap}*e1; w2 = {ap}*e2",
+        "    _n2 = w0*w0 + w1*w1 + w2*w2",
+        "    if _n2 > 0.0:",
+        "        _nn = sqrt(_n2)",
+        f"        _c = {vmax}*tanh(_nn/{vmax})/_nn",
+        "        w0 = _c*w0; w1 = _c*w1; w2 = _c*w2",
+        *(f"    w{i} = {rmax}*tanh({aa}*e{i}/{rmax})" for i in (3, 4, 5)),
+        "    b0 = e0; b1 = e1; b2 = e2",
+        "    _n2 = e0*e0 + e1*e1 + e2*e2",
+        f"    if _n2 > {F2}:",
+        f"        _c = {F}/sqrt(_n2)",
+        "        b0 = _c*e0; b1 = _c*e1; b2 = _c*e2",
+        *(f"    b{i} = {M} if e{i} > {M} else ({lit(-p.region_moment_max)} if e{i} < {lit(-p.region_moment_max)} "
+          f"else e{i})" for i in (3, 4, 5)),
+    ]
+
+
+def _filter_lines(time_constant: float) -> list[str]:
+    """DerivativeFilter.estimate of ``s`` (into ``sd``) and ``v_r`` (into ``vd``); the memories are only read."""
+    L = [
+        "    # DerivativeFilter.estimate of s and v_r",
+        "    sf = ctrl._s_filter; vf = ctrl._v_r_filter",
+        "    sp = sf.previous; vp = vf.previous",
+        "    if sp is not None or vp is not None:",
+        f"        _a = dt/({lit(time_constant)} + dt); _inv = 1.0/dt",
+    ]
+    for prev, filt, x, out in (("sp", "sf", "s", "sd"), ("vp", "vf", "vr", "vd")):
+        L += [
+            f"    if {prev} is None:",
+            f"        {' = '.join(_vec(out))} = 0.0",
+            "    else:",
+            f"        _p0, _p1, _p2, _p3, _p4, _p5 = {prev}",
+            f"        _e0, _e1, _e2, _e3, _e4, _e5 = {filt}.value",
+        ]
+        L += [f"        {out}{i} = _e{i} + _a*(({x}{i} - _p{i})*_inv - _e{i})" for i in range(6)]
+    return L
+
+
+def _switching_lines(ctrl: Controller) -> list[str]:
+    """The gain ``K`` and the switching term ``sw`` (switching_term) of the controller's mode."""
+    p = ctrl.params
+    L = []
+    if ctrl.fuzzy is not None:
+        L.append("    # FuzzyGain.gain, then -K sat(s / delta)")
+        L += gain_lines(ctrl.fuzzy, _vec("s"), _vec("sd"), _vec("K"), "    ")
+    if p.mode == "smc_sign":
+        L.append("    # -K_smc sgn(s)")
+        for i, k in enumerate(p.K_smc):
+            pos, neg, zero = (-k) * 1.0, (-k) * -1.0, (-k) * 0.0
+            L.append(f"    sw{i} = {lit(pos)} if s{i} > 0.0 else ({lit(neg)} if s{i} < 0.0 else {lit(zero)})")
+        return L
+    if ctrl.fuzzy is None:
+        L.append("    # -K_smc sat(s / delta)")
+    for i, d in enumerate(p.delta):
+        L += clip_lines("_z", f"s{i}/{lit(d)}", "    ")
+        L.append(f"    sw{i} = -K{i}*_z" if ctrl.fuzzy is not None else f"    sw{i} = {lit(-p.K_smc[i])}*_z")
+    return L
+
+
+def sample_namespace(ctrl: Controller) -> dict[str, Any]:
+    """The globals of the generated ``sample`` of ``ctrl``."""
+    from .controller import ControllerOutput  # (controller imports this module)
+
+    return {
+        "cos": math.cos, "sin": math.sin, "sqrt": math.sqrt, "tanh": math.tanh, "remainder": math.remainder,
+        "isfinite": math.isfinite, "abs": abs, "all": all, "map": map, "list": list,
+        "check_finite": check_finite, "check_theta": check_theta, "StateError": StateError, "ValueError": ValueError,
+        "inverse_dynamics": ctrl.model.inverse_dynamics,
+        "centroid": None if ctrl.fuzzy is None else ctrl.fuzzy._centroid,
+        "ControllerOutput": ControllerOutput, "new": tuple.__new__, "KSMC": ctrl.params.K_smc,
+    }
+
+
+def compile_sample(ctrl: Controller) -> tuple[str, Callable[..., Any]]:
+    """The source of :func:`sample_source` for ``ctrl`` and the compiled function."""
+    source = sample_source(ctrl)
+    return source, compile_function(source, "sample", f"<auvsim_control.codegen: sample {ctrl.params.mode}>",
+                                    sample_namespace(ctrl))

@@ -2,7 +2,10 @@
 
 :class:`Controller` puts together the region (:mod:`.region`), the reference (:mod:`.reference`), the sliding
 variable and the equivalent control (:mod:`.sliding_mode`), the fuzzy gain (:mod:`.fuzzy`) and the nominal
-model (:mod:`.nominal`). Its hot path runs on Python floats; only the fuzzy inference uses numpy.
+model (:mod:`.nominal`). :class:`ReadableController` writes one sample with those building blocks, term by term
+as MODEL.md states the law; :class:`Controller` runs the same sample as straight-line Python generated for its
+parameter set (:mod:`.codegen`, :attr:`Controller.source`), which costs a fraction of it and gives the same
+numbers (bit for bit but for the fuzzy gain's last few ulps; ``tests/test_controller_fast.py``).
 
 Timing (the FMU and the plain loop follow it). The controller samples at the instants ``t_j = j T_s`` (integer
 ``j``, never an accumulated sum). :meth:`Controller.advance` ``(t, h, eta, nu)`` evaluates the control law at
@@ -58,6 +61,7 @@ from auvsim_vehicle.errors import ConfigError, StateError
 from auvsim_vehicle.kinematics import COS_THETA_MIN, check_theta
 from auvsim_vehicle.parameters import VehicleParameters, finite_number, finite_vector
 
+from .codegen import compile_sample
 from .fuzzy import (
     DEFAULT_K_BREAKPOINTS,
     DEFAULT_S_BREAKPOINTS,
@@ -254,6 +258,8 @@ class Controller:
         self._use_sign = p.mode == "smc_sign"
         self._s_filter = DerivativeFilter(6, p.derivative_filter_time)
         self._v_r_filter = DerivativeFilter(6, p.derivative_filter_time)
+        self.source, self._sample = compile_sample(self)
+        """:attr:`source`: the Python generated for these parameters, run by :meth:`sample`."""
         self.reset(start_time)
 
     def reset(self, start_time: float = 0.0) -> None:
@@ -274,49 +280,19 @@ class Controller:
         The filtered differences use the interval since the previous sample. Raises ``StateError`` for
         non-finite measurements or a non-finite result, ``SingularityError`` at theta = +-90 deg, ``ValueError``
         if ``t`` does not come after the previous sample; the controller is then unchanged.
+
+        Runs the straight-line code generated for these parameters (:attr:`source`, :mod:`.codegen`), which
+        computes what :meth:`ReadableController.sample` computes, term by term.
         """
-        check_finite("eta", eta)
-        check_finite("nu", nu)
-        if self.t_last is not None and not t > self.t_last:
-            raise ValueError(f"sample time must increase: t = {t!r} s after a sample at {self.t_last!r} s")
-        if not abs(math.cos(eta[4])) >= COS_THETA_MIN:
-            check_theta(eta[4])
-        p = self.params
-        dt = p.sample_time if self.t_last is None else t - self.t_last
-        frame = Frame(eta[3], eta[4], eta[5])
-        eta_d = self.reference.eta_d(t)
-        d_eta = pose_error(eta, eta_d)
-        rv = self.region.evaluate(d_eta)
-        err = linear_error(d_eta, p.k_point_position, p.k_point_attitude) if self._point else rv.dxi
-        w = bound_region_vector(
-            err, p.approach_speed_max, p.approach_rate_max, p.alpha_position, p.alpha_attitude, smooth=True
-        )
-        f_region = frame.transpose_times(bound_region_vector(err, p.region_force_max, p.region_moment_max))
-        e_dot = self.reference.eta_d_dot
-        v_r = frame.inv_times([e_dot[i] - w[i] for i in range(6)])
-        s = [nu[i] - v_r[i] for i in range(6)]
-        s_dot = self._s_filter.estimate(s, dt)
-        v_r_dot = self._v_r_filter.estimate(v_r, dt)
-        K = self.fuzzy.gain(s, s_dot) if self.fuzzy is not None else p.K_smc
-        sw = switching_term(s, K, p.delta, self._use_sign)
-        eq = equivalent_control(self.model, eta, nu, v_r, v_r_dot)
-        tau = tuple(eq[i] + sw[i] - f_region[i] for i in range(6))
-        if not all(map(math.isfinite, tau)):
-            raise StateError(f"control law gave a non-finite tau = {list(tau)} for eta = {list(eta)}, "
-                             f"nu = {list(nu)} at t = {t!r} s")
-        self._s_filter.commit(s, s_dot)
-        self._v_r_filter.commit(v_r, v_r_dot)
-        self.t_last = t
-        self.n_samples += 1
-        self.output = ControllerOutput(tau, eta_d, tuple(s), tuple(K), rv.f_position, 1.0 if rv.inside else 0.0)
-        return self.output
+        return self._sample(self, t, eta, nu)
 
     def advance(self, t: float, h: float, eta: Sequence[float], nu: Sequence[float]) -> ControllerOutput:
         """Sample at every instant ``j T_s`` in ``(t, t + h]`` with the held measurements; return the outputs
         of the last sample (the previous outputs if the interval holds no sample instant)."""
         T = self.params.sample_time
+        sample = self._sample
         for j in sample_indices(t, h, T):
-            self.sample(j * T, eta, nu)
+            sample(self, j * T, eta, nu)
         return self.output
 
     # ----------------------------------------------------------------------------------------------------------
@@ -341,6 +317,64 @@ class Controller:
         self.output = ControllerOutput(
             **{k: (tuple(float(x) for x in v) if isinstance(v, list) else float(v)) for k, v in out.items()}
         )
+
+
+class ReadableController(Controller):
+    """The same controller with the control law written term by term as MODEL.md section 3 states it.
+
+    The readable formulation: :class:`~.sliding_mode.Frame` for ``J``, :class:`~.region.Region` for the region
+    error, :func:`~.region.bound_region_vector`, :class:`~.sliding_mode.DerivativeFilter`,
+    :meth:`FuzzyGain.gain_vectorized <.fuzzy.FuzzyGain.gain_vectorized>` (numpy) and
+    :func:`~.sliding_mode.switching_term`. :class:`Controller` runs code generated from it
+    (:mod:`.codegen`) at a fraction of the cost; ``tests/test_controller_fast.py`` checks that the two agree
+    (the fuzzy gain to rounding, everything else bit for bit). State, outputs and errors are the same.
+    """
+
+    def sample(self, t: float, eta: Sequence[float], nu: Sequence[float]) -> ControllerOutput:
+        """:meth:`Controller.sample`, step by step: the region, the bounds, ``v_r``, ``s``, the filters, ``K``,
+        the switching term and the equivalent control, each by its building block."""
+        check_finite("eta", eta)
+        check_finite("nu", nu)
+        if self.t_last is not None and not t > self.t_last:
+            raise ValueError(f"sample time must increase: t = {t!r} s after a sample at {self.t_last!r} s")
+        if not abs(math.cos(eta[4])) >= COS_THETA_MIN:
+            check_theta(eta[4])
+        p = self.params
+        dt = p.sample_time if self.t_last is None else t - self.t_last
+        frame = Frame(eta[3], eta[4], eta[5])
+        eta_d = self.reference.eta_d(t)
+        d_eta = pose_error(eta, eta_d)
+        rv = self.region.evaluate(d_eta)
+        err = linear_error(d_eta, p.k_point_position, p.k_point_attitude) if self._point else rv.dxi
+        w = bound_region_vector(
+            err, p.approach_speed_max, p.approach_rate_max, p.alpha_position, p.alpha_attitude, smooth=True
+        )
+        f_region = frame.transpose_times(bound_region_vector(err, p.region_force_max, p.region_moment_max))
+        e_dot = self.reference.eta_d_dot
+        v_r = frame.inv_times([e_dot[i] - w[i] for i in range(6)])
+        s = [nu[i] - v_r[i] for i in range(6)]
+        s_dot = self._s_filter.estimate(s, dt)
+        v_r_dot = self._v_r_filter.estimate(v_r, dt)
+        K = self.fuzzy.gain_vectorized(s, s_dot) if self.fuzzy is not None else p.K_smc
+        sw = switching_term(s, K, p.delta, self._use_sign)
+        eq = equivalent_control(self.model, eta, nu, v_r, v_r_dot)
+        tau = tuple(eq[i] + sw[i] - f_region[i] for i in range(6))
+        if not all(map(math.isfinite, tau)):
+            raise StateError(f"control law gave a non-finite tau = {list(tau)} for eta = {list(eta)}, "
+                             f"nu = {list(nu)} at t = {t!r} s")
+        self._s_filter.commit(s, s_dot)
+        self._v_r_filter.commit(v_r, v_r_dot)
+        self.t_last = t
+        self.n_samples += 1
+        self.output = ControllerOutput(tau, eta_d, tuple(s), tuple(K), rv.f_position, 1.0 if rv.inside else 0.0)
+        return self.output
+
+    def advance(self, t: float, h: float, eta: Sequence[float], nu: Sequence[float]) -> ControllerOutput:
+        """:meth:`Controller.advance` through :func:`sample_indices` and :meth:`sample`."""
+        T = self.params.sample_time
+        for j in sample_indices(t, h, T):
+            self.sample(j * T, eta, nu)
+        return self.output
 
 
 def sample_indices(t: float, h: float, sample_time: float) -> range:
