@@ -16,6 +16,7 @@ import math
 import numpy as np
 import pytest
 
+from auvsim_control import codegen
 from auvsim_control.controller import MODES, Controller, ControllerParameters, ReadableController
 from auvsim_control.sliding_mode import Frame
 from auvsim_vehicle import SingularityError, StateError, builtin
@@ -146,6 +147,7 @@ def test_every_mode_and_parameter_set_matches_the_readable_law(mode, name):
 @pytest.mark.parametrize("mode", MODES)
 def test_full_matrices_and_irregular_sample_intervals(mode):
     vehicle = full_vehicle()
+    assert codegen.inverse_dynamics_lines(vehicle) is not None  # the inverse dynamics is inlined
     fast, ref = pair(vehicle, mode=mode, model_mismatch=1.1)
     run_pair(fast, ref, np.random.default_rng(21), 150, irregular=True)
 
@@ -178,6 +180,18 @@ def test_measurements_as_tuples_and_arrays():
     eta, nu = [0.3, -0.2, 0.1, 0.05, -0.1, 0.2], [0.1, 0.0, -0.05, 0.01, 0.0, 0.02]
     for k, (e, n) in enumerate([(eta, nu), (tuple(eta), tuple(nu)), (np.array(eta), np.array(nu))], start=1):
         assert_same_output(fast.sample(0.01 * k, e, n), ref.sample(0.01 * k, e, n), True)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_called_inverse_dynamics_gives_the_same_as_the_inlined(mode, monkeypatch):
+    inlined = Controller(ControllerParameters(mode=mode), ODIN)
+    monkeypatch.setattr(codegen, "inverse_dynamics_lines", lambda vehicle: None)
+    called = Controller(ControllerParameters(mode=mode), ODIN)
+    assert "inverse_dynamics(phi, theta, nu" in called.source and "inlined" in inlined.source
+    rng = np.random.default_rng(8)
+    for k in range(1, 60):
+        eta, nu = pose(rng, KINDS[k % 5], inlined.reference.eta_d(0.01 * k)[:3], (0, 0, 0), 0.2, (0.1,) * 3)
+        assert inlined.sample(0.01 * k, eta, nu) == called.sample(0.01 * k, eta, nu)
 
 
 # ---------------------------------------------------------------------------------------------------------------

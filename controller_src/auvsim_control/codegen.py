@@ -14,7 +14,7 @@ module writes the same equations out as plain Python on floats, every parameter 
 * :func:`sample_source`: ``sample(ctrl, t, eta, nu)``, one whole sample of the control law of a
   :class:`~auvsim_control.controller.Controller`: the checks, the reference, the region error and its bounds,
   ``J^-1`` and ``J^T``, the filters, the gain, the switching term, the nominal model's inverse dynamics
-  (the vehicle core's generated function) and the commit.
+  (inlined from the vehicle core's generated code, so the trigonometry is computed once) and the commit.
 
 The generated text is kept (``Controller.source``, ``FuzzyGain.source``) so it can be read; code objects are
 cached by source. ``tests/test_controller_fast.py`` and ``tests/test_fuzzy.py`` check the generated code
@@ -41,6 +41,7 @@ strengths and cut levels are therefore those of the readable code, bit for bit.
 """
 from __future__ import annotations
 
+import ast
 import functools
 import math
 from collections.abc import Callable, Sequence
@@ -48,7 +49,9 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 from auvsim_vehicle.dynamics import check_finite
 from auvsim_vehicle.errors import StateError
+from auvsim_vehicle.codegen import generate_source
 from auvsim_vehicle.kinematics import COS_THETA_MIN, check_theta
+from auvsim_vehicle.parameters import VehicleParameters
 
 if TYPE_CHECKING:  # pragma: no cover
     from .controller import Controller
@@ -440,9 +443,16 @@ def sample_source(ctrl: Controller) -> str:
     L += _switching_lines(ctrl)
     tau = ", ".join(f"q{i} + sw{i} - {'b3' if i == 3 else f'F{i}'}" for i in range(6))
     K = "KSMC" if ctrl.fuzzy is None else _tuple(_vec("K"))
+    inline = inverse_dynamics_lines(ctrl.model.params)
+    if inline is None:  # not in the form inverse_dynamics_lines knows: call it
+        L += [
+            "    # equivalent_control: the nominal model's generated inverse dynamics",
+            f"    q0, q1, q2, q3, q4, q5 = inverse_dynamics(phi, theta, nu, {_tuple(_vec('vr'))}, "
+            f"{_tuple(_vec('vd'))})",
+        ]
+    else:
+        L += ["    # equivalent_control: the nominal model's generated inverse dynamics, inlined", *inline]
     L += [
-        "    # equivalent_control: the nominal model's generated inverse dynamics",
-        f"    q0, q1, q2, q3, q4, q5 = inverse_dynamics(phi, theta, nu, {_tuple(_vec('vr'))}, {_tuple(_vec('vd'))})",
         f"    tau = ({tau})",
         "    _n = tau[0] + tau[1] + tau[2] + tau[3] + tau[4] + tau[5]",
         "    if _n - _n != 0.0 and not all(map(isfinite, tau)):",
@@ -459,6 +469,68 @@ def sample_source(ctrl: Controller) -> str:
         "    return out",
     ]
     return "\n".join(L) + "\n"
+
+
+class _Rename(ast.NodeTransformer):
+    def __init__(self, names: dict[str, str], allowed: set[str]):
+        self.names, self.allowed, self.unknown = names, allowed, set()
+
+    def visit_Name(self, node: ast.Name) -> ast.Name:
+        if node.id in self.names:
+            return ast.copy_location(ast.Name(self.names[node.id], node.ctx), node)
+        if isinstance(node.ctx, ast.Store) or node.id not in self.allowed:
+            self.unknown.add(node.id)
+        return node
+
+
+_TRIG = {"cphi": ("cos", "phi"), "sphi": ("sin", "phi"), "cth": ("cos", "theta"), "sth": ("sin", "theta")}
+_UNPACK = {"nu": ["u", "v", "w", "p", "q", "r"], "w": _vec("vr"), "w_dot": _vec("vd")}
+
+
+@functools.lru_cache(maxsize=64)
+def inverse_dynamics_lines(vehicle: VehicleParameters) -> tuple[str, ...] | None:
+    """The body of the vehicle core's generated ``inverse_dynamics(phi, theta, nu, w, w_dot)`` for ``vehicle``
+    (from :func:`auvsim_vehicle.codegen.generate_source`), rewritten for the sample's variables, or None.
+
+    The sample already has the trigonometry (``cphi = cos(phi)`` ... the same calls, the same values) and has
+    checked the pitch, so those statements are dropped; the unpacked arguments become the sample's ``u .. r``,
+    ``vr0 .. vr5`` (``w``) and ``vd0 .. vd5`` (``w_dot``), its other locals get an ``_id_`` prefix and the
+    returned list becomes ``q0 .. q5``. Every other statement is kept as it is (the same expressions, so the
+    same rounding). Anything of another shape gives None, and the sample calls the function instead.
+    """
+    tree = ast.parse(generate_source(vehicle))
+    fn = next((n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "inverse_dynamics"), None)
+    if fn is None or [a.arg for a in fn.args.args] != ["phi", "theta", "nu", "w", "w_dot"]:
+        return None
+    names: dict[str, str] = {"phi": "phi", "theta": "theta"}
+    body: list[ast.stmt] = []
+    for st in fn.body:
+        target = st.targets[0] if isinstance(st, ast.Assign) and len(st.targets) == 1 else None
+        if isinstance(target, ast.Name) and target.id in _TRIG:  # cphi = cos(phi), ...: the sample has them
+            v = st.value
+            if not (isinstance(v, ast.Call) and isinstance(v.func, ast.Name) and len(v.args) == 1
+                    and isinstance(v.args[0], ast.Name) and (v.func.id, v.args[0].id) == _TRIG[target.id]):
+                return None
+            names[target.id] = target.id
+        elif isinstance(st, ast.If) and not st.orelse and [ast.unparse(b) for b in st.body] == ["check_theta(theta)"]:
+            continue  # the pitch check: done at the start of the sample
+        elif (isinstance(target, ast.Tuple) and isinstance(st.value, ast.Name) and st.value.id in _UNPACK
+              and len(target.elts) == 6 and all(isinstance(e, ast.Name) for e in target.elts)):
+            names.update(zip((e.id for e in target.elts), _UNPACK[st.value.id]))
+        elif isinstance(target, ast.Name) and target.id not in names:
+            names[target.id] = f"_id_{target.id}"
+            body.append(st)
+        elif (isinstance(st, ast.Return) and isinstance(st.value, (ast.List, ast.Tuple)) and len(st.value.elts) == 6
+              and all(isinstance(e, ast.Name) for e in st.value.elts)):
+            names.update((e.id, f"q{i}") for i, e in enumerate(st.value.elts))
+        else:
+            return None
+    rename = _Rename(names, {"abs", "cos", "sin"})
+    lines = tuple("    " + ast.unparse(rename.visit(st)) for st in body)
+    returned = {f"q{i}" for i in range(6)}
+    if rename.unknown or not returned <= set(names.values()):
+        return None
+    return lines
 
 
 def _bound_lines(p: Any) -> list[str]:
