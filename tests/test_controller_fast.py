@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from auvsim_control import codegen
-from auvsim_control.controller import MODES, Controller, ControllerParameters, ReadableController
+from auvsim_control.controller import MODES, Controller, ControllerParameters, ReadableController, sample_indices
 from auvsim_control.sliding_mode import Frame
 from auvsim_vehicle import SingularityError, StateError, builtin
 
@@ -270,6 +270,23 @@ def test_advance_samples_the_same_instants(T, h):
         assert fast.n_samples == ref.n_samples and fast.t_last == ref.t_last
         t = t + h if k % 2 else base + (k + 1) * h  # accumulated sums and products
     assert fast.n_samples > 10
+
+
+def test_advance_finds_the_instants_of_sample_indices_near_the_grid():
+    """Step boundaries on the sample grid, a hair off it (inside and outside the 1e-9 tolerance), and off it."""
+    rng = np.random.default_rng(10)
+    for T in (0.01, 0.05, 0.003):
+        fast, ref = pair(mode="smc_sat", sample_time=T)
+        t = 0.0
+        for k in range(400):
+            eta, nu = pose(rng, "inside", fast.reference.eta_d(t)[:3], (0, 0, 0), 0.2, (0.1,) * 3)
+            h = rng.choice([T, 2 * T, 0.5 * T, 0.37 * T]) * (1 + rng.choice([0.0, 1e-13, -1e-13, 5e-10, -2e-9]))
+            before = fast.n_samples
+            a, b = fast.advance(t, h, eta, nu), ref.advance(t, h, eta, nu)
+            assert fast.n_samples - before == len(sample_indices(t, h, T))
+            assert (fast.n_samples, fast.t_last) == (ref.n_samples, ref.t_last) and a == b
+            t = t + h if rng.uniform() < 0.5 else round((t + h) / T) * T  # continue, or restart on the grid
+        assert fast.n_samples > 100
 
 
 @pytest.mark.parametrize("mode", MODES)

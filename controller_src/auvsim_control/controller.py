@@ -260,6 +260,8 @@ class Controller:
         self._v_r_filter = DerivativeFilter(6, p.derivative_filter_time)
         self.source, self._sample = compile_sample(self)
         """:attr:`source`: the Python generated for these parameters, run by :meth:`sample`."""
+        self._T = p.sample_time
+        self._advanced_to, self._advanced_index = math.nan, 0  # the last advance's t + h and its last index
         self.reset(start_time)
 
     def reset(self, start_time: float = 0.0) -> None:
@@ -288,11 +290,30 @@ class Controller:
 
     def advance(self, t: float, h: float, eta: Sequence[float], nu: Sequence[float]) -> ControllerOutput:
         """Sample at every instant ``j T_s`` in ``(t, t + h]`` with the held measurements; return the outputs
-        of the last sample (the previous outputs if the interval holds no sample instant)."""
-        T = self.params.sample_time
-        sample = self._sample
-        for j in sample_indices(t, h, T):
-            sample(self, j * T, eta, nu)
+        of the last sample (the previous outputs if the interval holds no sample instant).
+
+        The instants are those of :func:`sample_indices`, computed inline (a step that starts where the
+        previous one ended reuses its last index).
+        """
+        T = self._T
+        if t == self._advanced_to:
+            first = self._advanced_index
+        else:
+            x = t / T  # _last_index(t, T)
+            first = round(x)
+            if not abs(x - first) <= 1e-9 * (abs(x) if abs(x) > 1.0 else 1.0):
+                first = math.floor(x)
+        end = t + h
+        x = end / T  # _last_index(t + h, T)
+        last = round(x)
+        if not abs(x - last) <= 1e-9 * (abs(x) if abs(x) > 1.0 else 1.0):
+            last = math.floor(x)
+        self._advanced_to = end
+        self._advanced_index = last
+        if last > first:
+            sample = self._sample
+            for j in range(first + 1, last + 1):
+                sample(self, j * T, eta, nu)
         return self.output
 
     # ----------------------------------------------------------------------------------------------------------
