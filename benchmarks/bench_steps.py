@@ -61,7 +61,7 @@ def fmus() -> tuple[list[list[object]], float]:
     for inst in master.instances:
         def step(inst=inst) -> None:
             k[0] += 1
-            master._step(inst, k[0] * 0.01, 0.01)
+            inst.do_step(inst.component, k[0] * 0.01, 0.01, 1)
 
         n_in = sum(1 for c in master.wiring.connections if c.end.component == inst.name)
         n_out = sum(len(names) for names, _ in inst.outputs.values())
@@ -85,6 +85,18 @@ def whole_run() -> float:
         master = Master(prepare(scenario, Path(tempfile.mkdtemp())), settings_of(scenario))
         t = time.perf_counter()
         master.run()
+        return time.perf_counter() - t
+
+    return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
+
+
+def plain_loop_step() -> float:
+    """Microseconds per step of the plain loop over the same cores (no FMI), measured like ``whole_run``."""
+    from auv_cosim.plain_loop import run_plain_loop
+
+    def run(stop: float) -> float:
+        t = time.perf_counter()
+        run_plain_loop(stop_time=stop)
         return time.perf_counter() - t
 
     return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
@@ -133,11 +145,15 @@ def main() -> None:
     core_rows = cores()
     fmu_rows, fmu_total = fmus()
     run_us = whole_run()
+    plain_us = plain_loop_step()
     rows = core_rows + fmu_rows
     rows.append(["sum of the three FMUs' set + doStep + get", f"{fmu_total:.1f}"])
     rows.append(["whole orchestrated step (no result file)", f"{run_us:.1f}"])
     rows.append(["  residual = whole step - the calls above (the master's loop, and calls costing more interleaved)",
                  f"{run_us - fmu_total:.1f}"])
+    rows.append(["plain loop step, same cores without FMI (rows kept in memory)", f"{plain_us:.1f}"])
+    rows.append(["  FMI and orchestration per step = whole orchestrated step - plain loop step",
+                 f"{run_us - plain_us:.1f}"])
     rows.append(["three trivial FMUs (y = gain u) in a ring: the FMI boundary alone", f"{trivial_us:.1f}"])
     rows += writing()
     print(table(["piece", "us per step"], rows))

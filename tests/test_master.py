@@ -1,6 +1,7 @@
 """The co-simulation master: equivalence with the plain loop, failures, events, multi-rate, crash safety."""
 from __future__ import annotations
 
+import ctypes
 import math
 import signal
 import subprocess
@@ -47,6 +48,27 @@ def test_gauss_seidel_matches_the_plain_loop(paper_scenario):
     assert np.max(np.abs(plain["controller.tau[1]"] - jacobi["controller.tau[1]"])) > 1e-6
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss_seidel"])
+def test_the_compiled_and_the_python_loop_record_the_same_rows(paper_scenario, tmp_path, algorithm):
+    """Multi-rate, an event, rows every other step: the C loop and the Python loop agree bit for bit."""
+    from auv_cosim.master import _STEPPER
+    from auv_cosim.run import prepare
+
+    assert _STEPPER is not None, "auv_cosim._stepper was not built (pip install -e . needs a C compiler)"
+    settings = RunSettings(stop_time=3.0, step_size=0.01, algorithm=algorithm, step_multiples={"current": 5},
+                           events=[Event(1.0, 100, {"current.speed": 0.08})], output_every=2)
+    rows = {}
+    for loop in (None, False):
+        out: list = []
+        master = Master(prepare(paper_scenario(), tmp_path / str(loop)), settings, sink=out.append, compiled=loop)
+        report = master.run()
+        assert report.status == "completed" and report.rows == 151 == len(out)
+        rows[master.loop] = np.array(out)
+    assert set(rows) == {"compiled", "python"}
+    assert np.array_equal(rows["compiled"], rows["python"])
+    assert rows["python"][-1, 0] == pytest.approx(3.0)
+
+
 def test_summary_and_metrics_are_written(paper_scenario):
     import json
 
@@ -60,11 +82,15 @@ def test_summary_and_metrics_are_written(paper_scenario):
                 "chattering_index", "max_attitude_error_after_entry"):
         assert key in m
     assert m["kappa_r"] == 0.2
-    # summarised while recording (metrics.RowFeed): the same as reading the results file back
+    # summarised while recording (metrics.RowFeed, blocks of rows): what reading the results file back gives,
+    # up to the order of the floating-point sums
     from auv_cosim.metrics import summarize_csv
 
     assert m["time_to_enter"] is not None
-    assert m == json.loads(json.dumps(summarize_csv(result.csv, kappa_r=0.2)))
+    expected = json.loads(json.dumps(summarize_csv(result.csv, kappa_r=0.2)))
+    assert m.keys() == expected.keys()
+    for key, value in expected.items():
+        assert m[key] == (pytest.approx(value, rel=1e-12) if isinstance(value, float) else value), key
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -78,11 +104,18 @@ def probe_system(probe_fmu, n=2):
     return spec, load_components(spec, {c.name: probe_fmu for c in comps})
 
 
-def run_probe(probe_fmu, tmp_path, settings, overrides=None, n=2, targets=()):
+#: the master's two inner loops: in C (the default when the extension is built) and in Python
+LOOPS = pytest.mark.parametrize("loop", [None, False], ids=["compiled", "python"])
+
+#: the signature of fmi2DoStep, to put a Python function where the master calls an FMU's doStep
+DO_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+
+
+def run_probe(probe_fmu, tmp_path, settings, overrides=None, n=2, targets=(), loop=None):
     spec, comps = probe_system(probe_fmu, n)
     wiring = check_system(spec, comps, overrides=overrides or {}, run_time_targets=targets)
     csv = tmp_path / "probe.csv"
-    master = Master(wiring, settings)
+    master = Master(wiring, settings, compiled=loop)
     stream = None
 
     def sink(row):
@@ -97,13 +130,15 @@ def run_probe(probe_fmu, tmp_path, settings, overrides=None, n=2, targets=()):
     finally:
         if stream is not None:
             stream.close()
+    assert master.loop == ("python" if loop is False else "compiled")
     return report, csv, master
 
 
-def test_failing_fmu_stops_the_run_and_keeps_the_results(probe_fmu, tmp_path):
+@LOOPS
+def test_failing_fmu_stops_the_run_and_keeps_the_results(probe_fmu, tmp_path, loop):
     settings = RunSettings(stop_time=1.0, step_size=0.01)
     with pytest.raises(StepError) as info:
-        run_probe(probe_fmu, tmp_path, settings, overrides={"p1.fail_at": 0.5})
+        run_probe(probe_fmu, tmp_path, settings, overrides={"p1.fail_at": 0.5}, loop=loop)
     err = info.value
     assert err.instance == "p1" and err.status == "Discard" and err.time == pytest.approx(0.5)
     assert "deliberate failure at t = 0.5" in str(err)
@@ -113,15 +148,17 @@ def test_failing_fmu_stops_the_run_and_keeps_the_results(probe_fmu, tmp_path):
     assert rows["p0.count"][-1] == 50
 
 
-def test_fatal_fmu_is_reported_as_fatal(probe_fmu, tmp_path):
+@LOOPS
+def test_fatal_fmu_is_reported_as_fatal(probe_fmu, tmp_path, loop):
     with pytest.raises(StepError) as info:
         run_probe(probe_fmu, tmp_path, RunSettings(stop_time=0.2, step_size=0.01),
-                  overrides={"p0.fail_at": 0.1, "p0.fail_mode": "fatal"})
+                  overrides={"p0.fail_at": 0.1, "p0.fail_mode": "fatal"}, loop=loop)
     assert info.value.status == "Fatal" and info.value.instance == "p0"
     assert "deliberate fatal failure" in str(info.value)
 
 
-def test_error_status_stops_the_run(probe_fmu, tmp_path, monkeypatch):
+@LOOPS
+def test_error_status_stops_the_run(probe_fmu, tmp_path, monkeypatch, loop):
     """pythonfmu cannot return fmi2Error; the master's handling of it is checked by making the real FMU's
     doStep report Error at t = 0.3 s."""
     from auv_cosim import master as master_module
@@ -132,6 +169,7 @@ def test_error_status_stops_the_run(probe_fmu, tmp_path, monkeypatch):
         original_instantiate(self)
         real = self.do_step
 
+        @DO_STEP
         def do_step(component, t, h, flag):
             if self.name == "p1" and t >= 0.3 - 1e-12:
                 return 3  # fmi2Error
@@ -141,11 +179,12 @@ def test_error_status_stops_the_run(probe_fmu, tmp_path, monkeypatch):
 
     monkeypatch.setattr(master_module.Instance, "instantiate", instantiate)
     with pytest.raises(StepError, match=r"p1: fmi2DoStep returned Error at t = 0.3 s"):
-        run_probe(probe_fmu, tmp_path, RunSettings(stop_time=1.0, step_size=0.01))
+        run_probe(probe_fmu, tmp_path, RunSettings(stop_time=1.0, step_size=0.01), loop=loop)
     assert len(read_csv(tmp_path / "probe.csv")) == 31
 
 
-def test_warning_is_logged_and_the_run_goes_on(probe_fmu, tmp_path, monkeypatch, caplog):
+@LOOPS
+def test_warning_is_logged_and_the_run_goes_on(probe_fmu, tmp_path, monkeypatch, caplog, loop):
     from auv_cosim import master as master_module
 
     calls = {"n": 0}
@@ -153,6 +192,7 @@ def test_warning_is_logged_and_the_run_goes_on(probe_fmu, tmp_path, monkeypatch,
     def fake_do_step(self):
         real = self.do_step
 
+        @DO_STEP
         def wrapped(component, t, h, flag):
             calls["n"] += 1
             real(component, t, h, flag)
@@ -168,15 +208,16 @@ def test_warning_is_logged_and_the_run_goes_on(probe_fmu, tmp_path, monkeypatch,
 
     monkeypatch.setattr(master_module.Instance, "instantiate", instantiate)
     with caplog.at_level("WARNING", logger="auv_cosim.master"):
-        report, _, _ = run_probe(probe_fmu, tmp_path, RunSettings(stop_time=0.1, step_size=0.01))
+        report, _, _ = run_probe(probe_fmu, tmp_path, RunSettings(stop_time=0.1, step_size=0.01), loop=loop)
     assert report.status == "completed" and report.steps == 10
     assert len(report.warnings) == 1 and "returned Warning at t = 0.02 s" in report.warnings[0]
 
 
-def test_jacobi_delay_and_typed_outputs(probe_fmu, tmp_path):
+@LOOPS
+def test_jacobi_delay_and_typed_outputs(probe_fmu, tmp_path, loop):
     # p0.y -> p1.u -> p1.y -> p0.u ; p0 starts with u = 1 through an override, gains 2 and 3
     report, csv, master = run_probe(probe_fmu, tmp_path, RunSettings(stop_time=0.05, step_size=0.01),
-                                    overrides={"p0.gain": 2.0, "p1.gain": 3.0, "p0.u": 1.0})
+                                    overrides={"p0.gain": 2.0, "p1.gain": 3.0, "p0.u": 1.0}, loop=loop)
     rows = read_csv(csv)
     assert master.columns == ["p0.y", "p0.count", "p0.flag", "p1.y", "p1.count", "p1.flag"]
     # Jacobi: each output reaches the other FMU one step later
@@ -185,7 +226,8 @@ def test_jacobi_delay_and_typed_outputs(probe_fmu, tmp_path):
     assert list(rows["p0.flag"]) == [0, 1, 0, 1, 0, 1]
 
 
-def test_events_and_time_on_the_integer_grid(probe_fmu, tmp_path):
+@LOOPS
+def test_events_and_time_on_the_integer_grid(probe_fmu, tmp_path, loop):
     settings = RunSettings(stop_time=0.3, step_size=0.1,
                            events=[Event(0.1, 1, {"p0.gain": 5.0}), Event(0.2, 2, {"p1.gain": 0.0})])
     spec, comps = probe_system(probe_fmu, 2)
@@ -193,16 +235,17 @@ def test_events_and_time_on_the_integer_grid(probe_fmu, tmp_path):
     wiring = check_system(spec, comps, allow_unconnected=["p0.u", "p1.u"], overrides={"p0.u": 1.0, "p1.u": 1.0},
                           run_time_targets=["p0.gain", "p1.gain"])
     rows = []
-    master = Master(wiring, settings, sink=rows.append)
+    master = Master(wiring, settings, sink=rows.append, compiled=loop)
     master.run()
     assert [r[0] for r in rows] == [0.0, 0.1, 0.2, 0.30000000000000004]  # t_k = k h, never accumulated
     assert [r[1] for r in rows] == [0.0, 1.0, 5.0, 5.0]  # p0.y: the event before the step at t = 0.1
     assert [r[4] for r in rows] == [0.0, 1.0, 1.0, 0.0]  # p1.y
 
 
-def test_multi_rate_steps(probe_fmu, tmp_path):
+@LOOPS
+def test_multi_rate_steps(probe_fmu, tmp_path, loop):
     report, csv, _ = run_probe(probe_fmu, tmp_path,
-                               RunSettings(stop_time=1.0, step_size=0.01, step_multiples={"p1": 4}))
+                               RunSettings(stop_time=1.0, step_size=0.01, step_multiples={"p1": 4}), loop=loop)
     rows = read_csv(csv)
     assert rows["p0.count"][-1] == 100 and rows["p1.count"][-1] == 25
     assert list(rows["p1.count"][:9]) == [0, 1, 1, 1, 1, 2, 2, 2, 2]  # held between its steps

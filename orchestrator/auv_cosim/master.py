@@ -40,12 +40,13 @@ import ctypes
 import functools
 import logging
 import math
+import os
 import signal
 import threading
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -160,6 +161,10 @@ class Instance:
         self._copies: list[tuple[np.ndarray, np.ndarray, np.ndarray, bool]] = []
         #: where each type's outputs start in the master's row
         self.offsets: dict[str, int] = {}
+        #: the same calls, described for the compiled loop: (kind, value references, row index of the first
+        #: output) and (kind, value references, row index of each input's source)
+        self.output_groups: list[tuple[str, list[int], int]] = []
+        self.input_groups: list[tuple[str, list[int], list[int]]] = []
         self._writes: list[Callable[[], None]] = []
 
     def _on_log(self, instance: str, status: int, category: str, message: str) -> None:
@@ -185,12 +190,15 @@ class Instance:
         """Make ``row[offset:...]`` this FMU's outputs, Real, Integer, Boolean in that order; return the end."""
         self._reads.clear()
         self._copies.clear()
+        self.output_groups.clear()
         for kind in SIGNAL_TYPES:
             names = self.output_names(kind)
             n = len(names)
             self.offsets[kind] = offset
             part = row[offset:offset + n]
             vrs = [self.info.variables[name].valueReference for name in names]
+            if n:
+                self.output_groups.append((kind, vrs, offset))
             if kind == "Real":
                 values = part
                 if n:
@@ -219,6 +227,11 @@ class Instance:
         for write in self._writes:
             write()
 
+    def sync_from_row(self) -> None:
+        """After the compiled loop, which writes Integer and Boolean outputs into the row only."""
+        for part, values, _, _ in self._copies:
+            values[:] = part
+
     def set_value(self, variable: str, value: Value) -> None:
         var = self.info.variables[variable]
         vr = [var.valueReference]
@@ -239,6 +252,119 @@ class Instance:
                 pass
             self.instantiated = False
             forget_instance(self.name)
+
+
+class RowRecorder(Protocol):
+    """Where a run's rows go (``Master(recorder=...)``), besides the ``sink`` of single rows."""
+
+    def open(self, columns: list[str], kinds: str) -> int | None:
+        """Called once the FMUs are set up, with the columns after ``time`` and their kinds (``r`` Real,
+        ``i`` Integer or Boolean). Return a file descriptor to have every row written there as native
+        doubles the moment it is recorded (the protocol of :mod:`.csv_writer`), or ``None``."""
+
+    def rows(self, block: np.ndarray) -> None:
+        """The rows recorded since the last call, oldest first (2-D; valid during the call only)."""
+
+
+class _Rows:
+    """The rows of one run: each is written to the recorder's file descriptor at once (if it named one) and
+    kept in a block that goes to the recorder and the sink when full and at the end of the run."""
+
+    BLOCK_ROWS = 256
+
+    def __init__(self, master: Master):
+        self.row = master.row
+        self.block = np.zeros((self.BLOCK_ROWS, master.row.size))
+        self.n = 0
+        self.count = 0
+        self._recorder = master.recorder
+        self._sink = master.sink
+        self._integers = master._integer_columns
+        self.fd = None if self._recorder is None else self._recorder.open(master.columns, master.column_kinds)
+
+    def record(self) -> None:
+        """Record the master's row as it is now (the Python loop)."""
+        if self.fd is not None:
+            _write_all(self.fd, self.row)
+        self.block[self.n] = self.row
+        self.n += 1
+        self.count += 1
+        if self.n == len(self.block):
+            self.flush()
+
+    def filled(self, n: int) -> None:
+        """The compiled loop wrote ``n`` rows into the empty block (and to the file descriptor)."""
+        self.n = n
+        self.count += n
+        self.flush()
+
+    def flush(self) -> None:
+        if not self.n:
+            return
+        part = self.block[: self.n]
+        self.n = 0
+        if self._recorder is not None:
+            self._recorder.rows(part)
+        if self._sink is not None:
+            for values in part.tolist():
+                for i in self._integers:
+                    values[i] = int(values[i])
+                self._sink(values)
+
+
+def _write_all(fd: int, row: np.ndarray) -> None:
+    sent = os.write(fd, row)
+    if sent < row.nbytes:
+        view = memoryview(row.tobytes())[sent:]
+        while view:
+            view = view[os.write(fd, view):]
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The compiled inner loop (native/stepper.c); the structs must match the C ones field for field
+
+
+class _Group(ctypes.Structure):
+    _fields_ = [("kind", ctypes.c_int32), ("pad", ctypes.c_int32), ("fn", ctypes.c_void_p),
+                ("vr", ctypes.POINTER(fmi2ValueReference)), ("n", ctypes.c_int64), ("at", ctypes.c_int64),
+                ("src", ctypes.POINTER(ctypes.c_int64)), ("buf", ctypes.c_void_p)]
+
+
+class _Unit(ctypes.Structure):
+    _fields_ = [("component", ctypes.c_void_p), ("do_step", ctypes.c_void_p), ("multiple", ctypes.c_int64),
+                ("step", ctypes.c_double), ("n_outputs", ctypes.c_int64), ("outputs", ctypes.POINTER(_Group)),
+                ("n_inputs", ctypes.c_int64), ("inputs", ctypes.POINTER(_Group))]
+
+
+class _Plan(ctypes.Structure):
+    _fields_ = [("n_units", ctypes.c_int64), ("units", ctypes.POINTER(_Unit)), ("gauss_seidel", ctypes.c_int32),
+                ("fd", ctypes.c_int32), ("row", ctypes.POINTER(ctypes.c_double)), ("width", ctypes.c_int64),
+                ("block", ctypes.POINTER(ctypes.c_double)), ("block_rows", ctypes.c_int64), ("t0", ctypes.c_double),
+                ("h", ctypes.c_double), ("every", ctypes.c_int64)]
+
+
+class _Outcome(ctypes.Structure):
+    _fields_ = [("steps", ctypes.c_int64), ("rows", ctypes.c_int64), ("unit", ctypes.c_int32),
+                ("status", ctypes.c_int32), ("call", ctypes.c_int32), ("kind", ctypes.c_int32)]
+
+
+_KIND_CODE = {"Real": 0, "Integer": 1, "Boolean": 2}
+_CALL_DO_STEP, _CALL_SET, _CALL_GET, _CALL_WRITE = range(4)
+
+
+def _load_stepper() -> Any:
+    """``auvcosim_run`` of the compiled loop, or ``None`` if the extension was not built."""
+    try:
+        from . import _stepper
+    except ImportError:
+        return None
+    run = ctypes.CDLL(_stepper.__file__).auvcosim_run  # CDLL: the GIL is released while the FMUs step
+    run.argtypes = [ctypes.POINTER(_Plan), ctypes.c_int64, ctypes.c_int64, ctypes.POINTER(_Outcome)]
+    run.restype = ctypes.c_int
+    return run
+
+
+_STEPPER = _load_stepper()
 
 
 #: Real inputs of one FMU are set in at most this many calls, one per run of side-by-side sources.
@@ -270,12 +396,17 @@ def _python_write(batch: _Batch, sources: list[tuple[np.ndarray, int]]) -> Calla
 
 
 class Master:
-    """Run a checked :class:`Wiring` with fixed steps; stream rows to ``sink(row)``.
+    """Run a checked :class:`Wiring` with fixed steps; hand the recorded rows to ``sink`` and ``recorder``.
 
-    ``sink`` receives ``[t, *values]`` for :attr:`columns` at ``t0`` and after every ``output_every``-th base
-    step, as a new list each time. ``array_sink``, if given, is called instead with the master's row itself,
-    a float64 numpy array that the next step overwrites (copy what you keep): it saves building a list.
-    Call :meth:`run` once.
+    A row is ``[t, *values]`` for :attr:`columns`, recorded at ``t0`` and after every ``output_every``-th base
+    step. ``sink(row)`` receives each as a new list (Integer and Boolean columns as ints). ``recorder``
+    (see :class:`RowRecorder`) is told the columns once the FMUs are set up, may name a file descriptor to
+    which the master writes every row as native doubles the moment it is recorded, and receives the rows as
+    2-D float64 arrays, a block at a time. Both have every recorded row by the time :meth:`run` returns or
+    raises. Call :meth:`run` once.
+
+    ``compiled``: step with the inner loop in C (``auv_cosim._stepper``, built at install time) when it is
+    there (``None``, the default) or never (``False``); both loops give the same rows.
 
     ``checkpoint_at``: base steps at which :meth:`checkpoint` is handed to ``on_checkpoint``; ``restore``: a
     checkpoint to continue from (see the module docstring).
@@ -284,11 +415,15 @@ class Master:
     def __init__(self, wiring: Wiring, settings: RunSettings, sink: Callable[[list], None] | None = None,
                  progress: Callable[[int, int], None] | None = None, *,
                  checkpoint_at: Sequence[int] = (), on_checkpoint: Callable[[Checkpoint], None] | None = None,
-                 restore: Checkpoint | None = None, array_sink: Callable[[np.ndarray], None] | None = None):
+                 restore: Checkpoint | None = None, recorder: RowRecorder | None = None,
+                 compiled: bool | None = None):
         self.wiring = wiring
         self.settings = settings
-        self.sink = sink or (lambda row: None)
-        self.array_sink = array_sink
+        self.sink = sink
+        self.recorder = recorder
+        self.compiled = compiled
+        #: which inner loop the last run used: "compiled" or "python"
+        self.loop = ""
         self.progress = progress
         self.warnings: list[str] = []
         self.checkpoint_at = sorted(set(checkpoint_at))
@@ -309,6 +444,7 @@ class Master:
         self.columns: list[str] = []
         self.column_kinds = ""
         self._interrupted = False
+        self._rows: _Rows | None = None
 
     # ----------------------------------------------------------------------------------------------------------
 
@@ -416,6 +552,7 @@ class Master:
         row = self.row
         for (comp, kind), entries in grouped.items():
             inst = self.by_name[comp]
+            inst.input_groups.append((kind, [vr for vr, *_ in entries], [at for *_, at in entries]))
             if kind == "Real":
                 runs: list[tuple[list[int], int]] = []
                 for vr, _, _, at in entries:
@@ -480,20 +617,17 @@ class Master:
         s = self.settings
         h, t0, n = s.step_size, s.start_time, s.n_steps
         wall0 = _time.perf_counter()
-        k = 0
-        rows = 0
+        self._k = 0
         status, error = "completed", None
         previous = self._install_interrupt()
         try:
             self.setup()
             if self.restore is not None:
-                k = self._at_step = restore_state(self, self.restore)
-            k0 = k
-            record = self._recorder()
-            row = self.row
-            row[0] = t0 + k0 * h
-            record()
-            rows += 1
+                self._k = self._at_step = restore_state(self, self.restore)
+            k0 = self._k
+            rows_out = self._rows = _Rows(self)
+            self.row[0] = t0 + k0 * h
+            rows_out.record()
             # what happens before the step that starts at t_k: checkpoints first, then events
             events: dict[int, list[Callable[[], None]]] = {}
             for step in self.checkpoint_at:
@@ -501,47 +635,15 @@ class Master:
             for ev in s.events:
                 if ev.step >= k0:
                     events.setdefault(ev.step, []).append(functools.partial(self._apply, ev))
-            jacobi = s.algorithm == "jacobi"
-            instances = self.instances
-            for inst in instances:
+            for inst in self.instances:
                 inst.h = inst.multiple * h
-            single_rate = all(inst.multiple == 1 for inst in instances)
-            every = s.output_every
-            report_every = max(1, n // 200)
-            for k in range(k0, n):
-                t = t0 + k * h
-                if k in events:
-                    for action in events[k]:
-                        action()
-                due = instances if single_rate else [i for i in instances if k % i.multiple == 0]
-                if jacobi:
-                    for inst in due:
-                        inst.set_inputs()
-                    for inst in due:
-                        code = inst.do_step(inst.component, t, inst.h, 1)
-                        if code:
-                            self._step_status(inst, t, code)
-                    for inst in due:
-                        inst.read_outputs()
-                else:
-                    for inst in due:
-                        inst.set_inputs()
-                        code = inst.do_step(inst.component, t, inst.h, 1)
-                        if code:
-                            self._step_status(inst, t, code)
-                        inst.read_outputs()
-                if (k + 1) % every == 0:
-                    row[0] = t0 + (k + 1) * h
-                    record()
-                    rows += 1
-                if self.progress is not None and (k + 1) % report_every == 0:
-                    self.progress(k + 1, n)
-                if self._interrupted:
-                    status = "interrupted"
-                    k += 1
-                    break
+            if _STEPPER is not None and self.compiled is not False:
+                self.loop = "compiled"
+                status = self._loop_compiled(_STEPPER, k0, events, rows_out)
             else:
-                k = n
+                self.loop = "python"
+                status = self._loop_python(k0, events, rows_out)
+            if status == "completed":
                 for action in events.get(n, ()):
                     action()
         except StepError as exc:
@@ -552,8 +654,11 @@ class Master:
             raise
         finally:
             self._restore_interrupt(previous)
+            if self._rows is not None:
+                self._rows.flush()
             for inst in self.instances:
                 inst.free()
+            k, rows = self._k, self._rows.count if self._rows is not None else 0
             self.report = RunReport(status, k, k * h, _time.perf_counter() - wall0, rows, error, self.warnings)
         return self.report
 
@@ -566,22 +671,139 @@ class Master:
         else:
             raise self._fail(inst, t, "fmi2DoStep", FMICallException("fmi2DoStep", status))
 
-    def _recorder(self) -> Callable[[], None]:
-        """What hands the current row on: to ``array_sink`` as the row array itself (valid during the call
-        only), or else to ``sink`` as a fresh list (Integer and Boolean columns as ints)."""
-        row = self.row
-        if self.array_sink is not None:
-            array_sink = self.array_sink
-            return lambda: array_sink(row)
-        sink, integers = self.sink, self._integer_columns
+    def _loop_python(self, k0: int, events: dict[int, list[Callable[[], None]]], rows_out: _Rows) -> str:
+        """Steps ``k0 .. n-1`` in Python, keeping the step count in ``_k``; returns the run's status."""
+        s = self.settings
+        h, t0, n = s.step_size, s.start_time, s.n_steps
+        jacobi = s.algorithm == "jacobi"
+        instances = self.instances
+        single_rate = all(inst.multiple == 1 for inst in instances)
+        every = s.output_every
+        report_every = max(1, n // 200)
+        row, record = self.row, rows_out.record
+        for k in range(k0, n):
+            self._k = k
+            t = t0 + k * h
+            if k in events:
+                for action in events[k]:
+                    action()
+            due = instances if single_rate else [i for i in instances if k % i.multiple == 0]
+            if jacobi:
+                for inst in due:
+                    inst.set_inputs()
+                for inst in due:
+                    code = inst.do_step(inst.component, t, inst.h, 1)
+                    if code:
+                        self._step_status(inst, t, code)
+                for inst in due:
+                    inst.read_outputs()
+            else:
+                for inst in due:
+                    inst.set_inputs()
+                    code = inst.do_step(inst.component, t, inst.h, 1)
+                    if code:
+                        self._step_status(inst, t, code)
+                    inst.read_outputs()
+            if (k + 1) % every == 0:
+                row[0] = t0 + (k + 1) * h
+                record()
+            if self.progress is not None and (k + 1) % report_every == 0:
+                self.progress(k + 1, n)
+            if self._interrupted:
+                self._k = k + 1
+                return "interrupted"
+        self._k = n
+        return "completed"
 
-        def to_list() -> None:
-            values = row.tolist()
-            for i in integers:
-                values[i] = int(values[i])
-            sink(values)
+    def _loop_compiled(self, run: Any, k0: int, events: dict[int, list[Callable[[], None]]],
+                       rows_out: _Rows) -> str:
+        """Steps ``k0 .. n-1`` with the C loop, in stretches that end at the next event, checkpoint or
+        progress report; the same semantics as :meth:`_loop_python`."""
+        s = self.settings
+        h, t0, n = s.step_size, s.start_time, s.n_steps
+        report_every = max(1, n // 200)
+        plan, keep = self._compiled_plan(rows_out)  # noqa: F841 (keep: the arrays the plan points into)
+        outcome = _Outcome()
+        stops = sorted(step for step in events if step > k0)
+        synced = [inst for inst in self.instances if inst._copies]
+        k = k0
+        rows_out.flush()  # the C loop fills the block from its first row
+        while k < n:
+            self._k = k
+            if k in events:
+                for action in events[k]:
+                    action()
+            while stops and stops[0] <= k:
+                stops.pop(0)
+            end = min(n, stops[0] if stops else n, (k // report_every + 1) * report_every)
+            failed = run(ctypes.byref(plan), k, end, ctypes.byref(outcome))
+            k += outcome.steps
+            self._k = k
+            rows_out.filled(outcome.rows)
+            for inst in synced:
+                inst.sync_from_row()
+            if failed:
+                self._compiled_failure(outcome, t0 + k * h)
+            if outcome.unit >= 0:
+                self._step_status(self.instances[outcome.unit], t0 + (k - 1) * h, outcome.status)
+            if self.progress is not None and k % report_every == 0:
+                self.progress(k, n)
+            if self._interrupted:
+                return "interrupted"
+        return "completed"
 
-        return to_list
+    def _compiled_plan(self, rows_out: _Rows) -> tuple[_Plan, list]:
+        keep: list[Any] = []
+
+        def array(ctype: Any, values: Sequence) -> Any:
+            arr = (ctype * max(1, len(values)))(*values)
+            keep.append(arr)
+            return arr
+
+        def address(function: Any) -> int:
+            return ctypes.cast(function, ctypes.c_void_p).value
+
+        units = (_Unit * len(self.instances))()
+        for unit, inst in zip(units, self.instances):
+            dll = inst.fmu.dll
+            outs = (_Group * max(1, len(inst.output_groups)))()
+            for group, (kind, vrs, at) in zip(outs, inst.output_groups):
+                group.kind, group.fn, group.n, group.at = _KIND_CODE[kind], address(getattr(dll, f"fmi2Get{kind}")), len(vrs), at
+                group.vr = array(fmi2ValueReference, vrs)
+                if kind != "Real":
+                    group.buf = ctypes.cast(array(ctypes.c_int, [0] * len(vrs)), ctypes.c_void_p)
+            ins = (_Group * max(1, len(inst.input_groups)))()
+            for group, (kind, vrs, sources) in zip(ins, inst.input_groups):
+                group.kind, group.fn, group.n = _KIND_CODE[kind], address(getattr(dll, f"fmi2Set{kind}")), len(vrs)
+                group.vr = array(fmi2ValueReference, vrs)
+                group.src = array(ctypes.c_int64, sources)
+                buf = array(ctypes.c_double if kind == "Real" else ctypes.c_int, [0] * len(vrs))
+                group.buf = ctypes.cast(buf, ctypes.c_void_p)
+            keep += [outs, ins]
+            unit.component = inst.component
+            unit.do_step = address(inst.do_step)  # fmu.dll.fmi2DoStep, unless a test put a wrapper there
+            unit.multiple, unit.step = inst.multiple, inst.h
+            unit.n_outputs, unit.outputs = len(inst.output_groups), outs
+            unit.n_inputs, unit.inputs = len(inst.input_groups), ins
+        keep.append(units)
+        plan = _Plan()
+        plan.n_units, plan.units = len(self.instances), units
+        plan.gauss_seidel = int(self.settings.algorithm == "gauss_seidel")
+        plan.fd = -1 if rows_out.fd is None else rows_out.fd
+        plan.row, plan.width = _pointer(self.row, 0), self.row.size
+        plan.block, plan.block_rows = _pointer(rows_out.block.reshape(-1), 0), len(rows_out.block)
+        plan.t0, plan.h, plan.every = self.settings.start_time, self.settings.step_size, self.settings.output_every
+        return plan, keep
+
+    def _compiled_failure(self, outcome: _Outcome, t: float) -> None:
+        """Raise what the Python loop raises for the failure the C loop reported."""
+        if outcome.call == _CALL_WRITE:
+            raise OSError(outcome.status, f"writing a row to the results pipe failed: {os.strerror(outcome.status)}")
+        inst = self.instances[outcome.unit]
+        if outcome.call == _CALL_DO_STEP:
+            raise self._fail(inst, t, "fmi2DoStep", FMICallException("fmi2DoStep", outcome.status))
+        kind = SIGNAL_TYPES[outcome.kind]
+        raise FMICallException(f"fmi2{'Set' if outcome.call == _CALL_SET else 'Get'}{kind}", outcome.status)
 
     # ----------------------------------------------------------------------------------------------------------
 

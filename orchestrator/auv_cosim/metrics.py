@@ -248,11 +248,10 @@ class StreamingSummary:
 
 class RowFeed:
     """A :class:`StreamingSummary` of the rows a run records, as it records them, so that the results file
-    need not be read back: each row (``[time, *values]`` for ``columns``, any sequence of floats) is copied
-    into a block of ``chunk_rows`` rows, and a full block is summarised at once. Raises ``KeyError`` if
-    ``columns`` lack any of :data:`REQUIRED_COLUMNS`."""
+    need not be read back. Rows come in 2-D blocks (``[time, *values]`` for ``columns``). Raises
+    ``KeyError`` if ``columns`` lack any of :data:`REQUIRED_COLUMNS`."""
 
-    def __init__(self, columns: Sequence[str], kappa_r: float, tolerance: float = 0.01, chunk_rows: int = 5000):
+    def __init__(self, columns: Sequence[str], kappa_r: float, tolerance: float = 0.01):
         names = ["time", *columns]
         missing = [c for c in REQUIRED_COLUMNS if c not in names]
         if missing:
@@ -260,25 +259,15 @@ class RowFeed:
         wanted = ["time", *REQUIRED_COLUMNS]
         self._where = np.array([names.index(c) for c in wanted], dtype=np.intp)
         self._dtype = np.dtype([(c, np.float64) for c in wanted])
-        self._block = np.empty((max(1, chunk_rows), len(names)))
-        self._n = 0
         self.summary = StreamingSummary(kappa_r, tolerance)
 
-    def add(self, row: Any) -> None:
-        self._block[self._n] = row
-        self._n += 1
-        if self._n == len(self._block):
-            self._flush()
-
-    def _flush(self) -> None:
-        if self._n:
-            part = np.ascontiguousarray(self._block[: self._n][:, self._where])
-            self.summary.update(part.view(self._dtype)[:, 0])
-            self._n = 0
+    def add(self, block: np.ndarray) -> None:
+        """Rows, oldest first (copied: the block may be reused afterwards)."""
+        part = np.ascontiguousarray(block[:, self._where])
+        self.summary.update(part.view(self._dtype)[:, 0])
 
     def result(self) -> dict[str, Any]:
         """The metrics of every row added so far."""
-        self._flush()
         return self.summary.result()
 
 

@@ -88,12 +88,11 @@ class CsvPipe:
         self._send(self._pack(*row))
         self.rows += 1
 
-    def write_array(self, row: np.ndarray) -> None:
-        """Write a row given as a contiguous float64 array, without packing it."""
-        sent = os.write(self._fd, row)
-        if sent < row.nbytes:
-            self._send(row.tobytes()[sent:])
-        self.rows += 1
+    @property
+    def fd(self) -> int:
+        """The pipe's file descriptor: rows written there directly (native doubles, one after the other)
+        count as written; :attr:`rows` counts only those given to :meth:`write`."""
+        return self._fd
 
     def close(self) -> None:
         """Close the pipe and wait until the child has written every row."""

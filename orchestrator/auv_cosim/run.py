@@ -98,17 +98,15 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
                         checkpoint_at=steps_of(checkpoint_at, settings.start_time, settings.step_size,
                                                settings.stop_time), restore=start)
         failure: StepError | None = None
-        stream = None
+        stream = _Recorder(csv_path, settings.n_steps // settings.output_every + 1, _kappa_r(wiring))
+        master.recorder = stream
         try:
-            stream = _LazyCsv(csv_path, master, settings.n_steps // settings.output_every + 1, _kappa_r(wiring))
-            master.array_sink = stream.write_array
             try:
                 master.run()
             except StepError as exc:
                 failure = exc
         finally:
-            if stream is not None:
-                stream.close()
+            stream.close()
             if bar is not None:
                 bar.close()
         report = master.report
@@ -132,48 +130,46 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
 PIPE_ROWS = 2000
 
 
-class _LazyCsv:
-    """Opens the CSV at the first row, when the master knows its columns, and feeds the region-tracking
-    metrics (:class:`~.metrics.RowFeed`) with the same rows when the system has the paper's signals."""
+class _Recorder:
+    """The master's :class:`~.master.RowRecorder` for a run: the results CSV (formatted by a child process
+    for long runs, whose pipe the master writes rows into directly) and the region-tracking metrics
+    (:class:`~.metrics.RowFeed`) when the system has the paper's signals."""
 
-    def __init__(self, path: Path, master: Master, expected_rows: int, kappa_r: float | None):
-        self.path, self.master, self.stream = path, master, None
-        self.expected_rows = expected_rows
-        self.kappa_r = kappa_r
+    def __init__(self, path: Path, expected_rows: int, kappa_r: float | None):
+        self.path, self.expected_rows, self.kappa_r = path, expected_rows, kappa_r
+        self.stream: CsvPipe | CsvStream | None = None
         self.feed = None
-        self._write: Callable[[np.ndarray], None] = self._open
+        self._text: Callable[[np.ndarray], None] | None = None
 
-    def write_array(self, row: np.ndarray) -> None:
-        """The master's row array (see ``Master.array_sink``)."""
-        self._write(row)
-
-    def _open(self, row: np.ndarray) -> None:
-        """The first row: open the CSV writer and the metrics feed, then write it."""
+    def open(self, columns: list[str], kinds: str) -> int | None:
         from . import metrics
 
-        m = self.master
-        if self.expected_rows > PIPE_ROWS:
-            self.stream = CsvPipe(self.path, m.columns, m.column_kinds)
-            write = self.stream.write_array
-        else:
-            self.stream = CsvStream(self.path, m.columns)
-            write = _as_list(self.stream.write, m._integer_columns)
         if self.kappa_r is not None:
             try:
-                self.feed = metrics.RowFeed(m.columns, self.kappa_r)
+                self.feed = metrics.RowFeed(columns, self.kappa_r)
             except KeyError as exc:
                 log.info("no region-tracking metrics: %s", exc)
-        if self.feed is not None:
-            add = self.feed.add
+        if self.expected_rows > PIPE_ROWS:
+            self.stream = CsvPipe(self.path, columns, kinds)
+            return self.stream.fd
+        self.stream = CsvStream(self.path, columns)
+        integers = [i + 1 for i, k in enumerate(kinds) if k == "i"]
+        write = self.stream.write
 
-            def write_both(values: np.ndarray) -> None:
+        def text(block: np.ndarray) -> None:
+            for values in block.tolist():
+                for i in integers:
+                    values[i] = int(values[i])
                 write(values)
-                add(values)
 
-            self._write = write_both
-        else:
-            self._write = write
-        self._write(row)
+        self._text = text
+        return None
+
+    def rows(self, block: np.ndarray) -> None:
+        if self._text is not None:
+            self._text(block)
+        if self.feed is not None:
+            self.feed.add(block)
 
     def metrics(self) -> dict[str, Any]:
         return self.feed.result() if self.feed is not None else {}
@@ -181,18 +177,6 @@ class _LazyCsv:
     def close(self) -> None:
         if self.stream is not None:
             self.stream.close()
-
-
-def _as_list(write: Callable[[list], None], integers: list[int]) -> Callable[[np.ndarray], None]:
-    """A row array as a list, Integer and Boolean columns as ints."""
-
-    def as_list(values: np.ndarray) -> None:
-        out = values.tolist()
-        for i in integers:
-            out[i] = int(out[i])
-        write(out)
-
-    return as_list
 
 
 def _kappa_r(wiring: Wiring) -> float | None:
