@@ -32,10 +32,16 @@ are therefore linear in the features ``[lambda, lambda^2, lambda^3, c, c^2]``: t
 matrix product with weights precomputed from the breakpoints. ``tests/test_fuzzy.py`` checks the result
 against scikit-fuzzy's ``ControlSystem`` (which integrates the same piecewise-linear sets on a fine grid).
 
-The whole inference for all DOFs and all 15 rules is a fixed sequence of about twenty numpy calls on arrays
-of shape (n_dof, 8), (n_dof, 15) and (n_dof, 13): the rule strengths are one ``minimum`` over index arrays
-built from the table, the cut levels one ``maximum.reduceat`` over the rules grouped by their gain set. No
-Python loop over rules, no ``eval``.
+Two implementations of the same inference:
+
+* :meth:`FuzzyGain.normalized` and :meth:`FuzzyGain.gain_vectorized`, the readable one: for all DOFs and all 15
+  rules a fixed sequence of about twenty numpy calls on arrays of shape (n_dof, 8), (n_dof, 15) and
+  (n_dof, 13): the rule strengths are one ``minimum`` over index arrays built from the table, the cut levels
+  one ``maximum.reduceat`` over the rules grouped by their gain set. No Python loop over rules.
+* :meth:`FuzzyGain.gain`, the one the controller runs: straight-line Python on floats generated from the same
+  sets and rules (:mod:`auvsim_control.codegen`, :attr:`FuzzyGain.source`), which evaluates only the rules that
+  can fire in the cell of the inputs. Some twenty numpy calls on 6-vectors cost more than the arithmetic by far;
+  the generated code gives the same memberships and cut levels bit for bit, the same gain to a few ulps.
 """
 from __future__ import annotations
 
