@@ -1,5 +1,6 @@
 """Fast Real access: the loader answers fmi2GetReal/fmi2SetReal of inputs and outputs from the slave's value
-table in step mode, and Python's own access, steps, termination and FMU states stay consistent with it.
+table in step mode and calls its do_step itself, and Python's own access, steps, termination and FMU states
+stay consistent with it.
 
 The slave object lives in this process (fmpy loads the FMU here), so the tests can see whether a call
 reached Python: a value set through the table is in the slave's attribute only after the next step.
@@ -11,10 +12,9 @@ import gc
 import pytest
 
 
-def _slave(instance: str):
-    found = [o for o in gc.get_objects()
-             if type(o).__name__ == "SignalProbe" and getattr(o, "instance_name", None) == instance]
-    assert len(found) == 1, f"expected one SignalProbe slave named {instance!r}, found {len(found)}"
+def _slave(instance: str, cls: str = "SignalProbe"):
+    found = [o for o in gc.get_objects() if type(o).__name__ == cls and getattr(o, "instance_name", None) == instance]
+    assert len(found) == 1, f"expected one {cls} slave named {instance!r}, found {len(found)}"
     return found[0]
 
 
@@ -89,3 +89,29 @@ def test_unknown_value_references_are_still_refused(probe):
     d, _ = probe
     with pytest.raises(FMICallException):
         d.fmu.getReal([10_000])
+
+
+def test_in_step_mode_the_loader_calls_the_slaves_do_step_itself(probe):
+    """pythonfmu would look the method up on the instance; the loader calls the class's do_step directly."""
+    d, slave = probe
+    d.set_values({"u": 1.5})
+    slave.do_step = lambda t, h: False  # what pythonfmu's own fmi2DoStep would call: a Discard
+    d.fmu.doStep(0.0, 0.01)
+    assert d.get("y") == 3.0
+    del slave.do_step
+
+
+def test_a_vector_input_or_output_is_its_place_in_the_table(driver, built_fmu):
+    import ctypes
+
+    d = driver(built_fmu("AUVPlant"), "plant-table")
+    slave = _slave("plant-table", "AUVPlant")
+    assert isinstance(slave.tau, ctypes.Array) and isinstance(slave.eta, ctypes.Array)
+    d.set_vector("tau", [10.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # before initialization: through Python
+    assert list(slave.tau) == [10.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    d.initialize()
+    d.set_vector("tau", [20.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # step mode: straight into the table
+    assert slave.tau[0] == 20.0
+    d.fmu.doStep(0.0, 0.01)
+    assert d.get_vector("nu", 6)[0] == slave.nu[0] > 0.0
+

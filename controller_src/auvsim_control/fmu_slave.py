@@ -92,22 +92,22 @@ class FuzzySMC(Slave):
                 kind = "String" if isinstance(value, str) else "Real"
                 self.add(kind, f.name, causality=C.parameter, unit=unit, description=docs[f.name])
 
-        self.add_vector("eta", self.eta, causality=C.input, units=ETA_UNITS,
-                        descriptions=[f"measured pose: {t}" for t in ETA_TEXT])
-        self.add_vector("nu", self.nu, causality=C.input, units=NU_UNITS,
-                        descriptions=[f"measured velocity: {t}" for t in NU_TEXT])
-        self.add_vector("tau", self.tau, causality=C.output, units=FORCE_UNITS, initial=I.exact,
-                        descriptions=[f"generalized force command: {t}" for t in TAU_TEXT])
-        self.add_vector(
+        self.eta = self.add_vector("eta", self.eta, causality=C.input, units=ETA_UNITS,
+                                   descriptions=[f"measured pose: {t}" for t in ETA_TEXT])
+        self.nu = self.add_vector("nu", self.nu, causality=C.input, units=NU_UNITS,
+                                  descriptions=[f"measured velocity: {t}" for t in NU_TEXT])
+        self.tau = self.add_vector("tau", self.tau, causality=C.output, units=FORCE_UNITS, initial=I.exact,
+                                   descriptions=[f"generalized force command: {t}" for t in TAU_TEXT])
+        self.eta_d = self.add_vector(
             "eta_d", self.eta_d, causality=C.output, units=ETA_UNITS, initial=I.calculated,
             descriptions=[f"reference (centre of the moving region) at the last sample: {t}" for t in ETA_TEXT],
             initial_depends_on=lambda i: (
                 [f"reference_start[{i + 1}]", f"reference_velocity[{i + 1}]"] if i < 3
                 else [f"reference_attitude[{i - 2}]"]),
         )
-        self.add_vector("s", self.s, causality=C.output, units=NU_UNITS, initial=I.exact, descriptions=[
+        self.s = self.add_vector("s", self.s, causality=C.output, units=NU_UNITS, initial=I.exact, descriptions=[
             f"sliding variable s = nu - v_r, body frame: {d}" for d in _DOF])
-        self.add_vector("K", self.K, causality=C.output, units=FORCE_UNITS, initial=I.exact, descriptions=[
+        self.K = self.add_vector("K", self.K, causality=C.output, units=FORCE_UNITS, initial=I.exact, descriptions=[
             f"switching gain used (fuzzy or constant): {d}" for d in _DOF])
         self.add("Real", "region_value", causality=C.output, unit="m2", initial=I.exact, description=(
             "position region function f_p = |eta[1:3] - eta_d[1:3]|^2 - kappa_r^2 (<= 0 inside the sphere)"))

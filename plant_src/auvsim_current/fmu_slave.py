@@ -54,11 +54,11 @@ class OceanCurrent(Slave):
             "stationary standard deviation of the direction wander (0: fixed direction)"))
         self.add("Integer", "seed", causality=p, description="seed of the random generator (>= 0)")
         all_params = [f.name for f in dataclasses.fields(CurrentParameters)]
-        self.add_vector("v_current", self.v_current, causality=C.output, units="m/s", initial=I.calculated,
-                        descriptions=["current velocity towards north, NED", "current velocity towards east, NED",
-                                      "current velocity downwards, NED"],
-                        initial_depends_on=lambda i: ["mode", "speed", "direction", "vertical_angle", "speed_min",
-                                                      "speed_max"])
+        self.v_current = self.add_vector(
+            "v_current", self.v_current, causality=C.output, units="m/s", initial=I.calculated,
+            descriptions=["current velocity towards north, NED", "current velocity towards east, NED",
+                          "current velocity downwards, NED"],
+            initial_depends_on=lambda i: ["mode", "speed", "direction", "vertical_angle", "speed_min", "speed_max"])
         self.add("Real", "current_speed", causality=C.output, unit="m/s", initial=I.calculated,
                  getter=lambda: self.model.speed if self.model else 0.0,
                  description="current speed now, after the bounds", initial_depends_on=all_params[:8])
@@ -80,11 +80,13 @@ class OceanCurrent(Slave):
 
     def step(self, current_time: float, step_size: float) -> None:
         model = self.model
-        if any(getattr(self, n) != getattr(model.params, n) for n in _TUNABLE):
-            model.params = dataclasses.replace(model.params, **{n: getattr(self, n) for n in _TUNABLE})
+        p = model.params
+        # the tunable parameters (_TUNABLE), compared one by one: this runs at every step
+        if self.speed != p.speed or self.direction != p.direction or self.vertical_angle != p.vertical_angle:
+            model.params = dataclasses.replace(p, **{n: getattr(self, n) for n in _TUNABLE})
         model.advance(step_size)
         v = model.velocity()
-        if not all(math.isfinite(c) for c in v):
+        if not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
             raise ArithmeticError(f"current velocity is not finite: {v}")
         self.v_current[:] = v
 

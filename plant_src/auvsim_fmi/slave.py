@@ -8,7 +8,9 @@ What it adds, and why:
   computed in ``do_step`` or at initialization) and ``InitialUnknowns`` lists each ``calculated`` output with
   the parameters and inputs it depends on (pythonfmu writes no InitialUnknowns, which ``fmpy validate``
   rejects).
-* **Vectors.** ``eta[1]..eta[6]`` are views into one Python list; getters and setters bind their index.
+* **Vectors.** ``eta[1]..eta[6]`` are one sequence; getters and setters bind their index. A vector input or
+  output lives in the value table (below): :meth:`Slave.add_vector` returns a ctypes array over its part of
+  the table, which the slave keeps and uses like a list (index, slice, slice-assign).
 * **Batch access.** ``get_real``/``set_real`` look up one bound callable per value reference.
 * **Failure as status, never a silent NaN.** ``do_step`` calls :meth:`Slave.step`; a ``ValueError`` or
   ``ArithmeticError`` (a non-finite input, a diverged state, a bad step size) is logged as an error naming
@@ -16,15 +18,17 @@ What it adds, and why:
   ``False``, which pythonfmu reports as ``fmi2Discard``. Other exceptions are bugs and surface as
   ``fmi2Fatal``. Parameter errors found at initialization are logged with the parameter's name and raised
   (pythonfmu turns that into ``fmi2Fatal``: it offers no way to return ``fmi2Error``).
-* **Fast Real access** (linux64). In step mode the Real inputs and outputs live in a value table (a ctypes
-  array indexed by value reference) that the FMU's loader binary (``native/fmi2_python_loader.c`` in the
-  orchestrator) reads and writes itself, so that ``fmi2GetReal``/``fmi2SetReal`` of inputs and outputs never
-  enter Python. The slave hands the loader a :class:`_FastBlock` while its instance is created; at the end of
-  initialization it fills the table and marks it authoritative; each ``do_step`` copies the inputs from the
-  table into the slave's lists and attributes before :meth:`Slave.step` and the outputs back after it;
-  Python's own ``get_real``/``set_real`` (reached for any other request) keep both sides equal; ``terminate``
-  copies the inputs back and hands the values to Python again. Where no loader takes the block (another
-  platform's binary, a slave built in-process by a test) nothing changes: every call goes through Python.
+* **Fast Real access** (linux64). The Real inputs and outputs have places in a value table (a ctypes array
+  indexed by value reference) that the FMU's loader binary (``native/fmi2_python_loader.c`` in the
+  orchestrator) reads and writes itself in step mode, so that ``fmi2GetReal``/``fmi2SetReal`` of inputs and
+  outputs never enter Python, and it calls ``do_step`` directly. Vector elements live in the table all the
+  time (no copying). Scalar inputs and outputs live in attributes: at the end of initialization they are
+  copied into the table, which then becomes authoritative; each ``do_step`` copies the scalar inputs from
+  the table before :meth:`Slave.step` and the scalar outputs back after it; Python's own
+  ``get_real``/``set_real`` (reached for any other request) keep both sides equal; ``terminate`` hands the
+  values back to Python. The slave hands the loader a :class:`_FastBlock` while its instance is created;
+  where no loader takes it (another platform's binary, a slave made in-process by a test) every call goes
+  through Python, on the same storage.
 * **Whole state.** ``_get_fmu_state`` saves every parameter and input plus :meth:`Slave.internal_state`
   (integrator state, filter memories, random generator), as fresh JSON-safe copies.
 * **Exceptions that do not corrupt the host.** When a Python exception reaches pythonfmu 0.7.0's C++ layer,
@@ -39,6 +43,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import struct
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -104,10 +109,15 @@ class _FastBlock(ctypes.Structure):
         ("n", ctypes.c_uint64),
         ("values", ctypes.POINTER(ctypes.c_double)),
         ("access", ctypes.POINTER(ctypes.c_uint8)),
+        ("step", ctypes.py_object),  # the slave class's do_step: the loader calls it in step mode
+        ("slave", ctypes.c_void_p),  # the slave (borrowed: it owns the block)
     ]
 
 
 _READ, _WRITE = 1, 2
+
+#: Entries of a slave's value table: value references 0 .. TABLE_SIZE - 1 can be served from it.
+TABLE_SIZE = 1024
 
 
 def _register_fast_block(slave: Fmi2Slave, block: _FastBlock) -> None:
@@ -142,13 +152,18 @@ class Slave(Fmi2Slave):
         self._initial_deps: dict[str, list[str] | None] = {}
         self._output_deps: dict[str, list[str] | None] = {}
         self.initialized = False
-        #: fast Real access (see the module docstring); the table is built at the end of initialization
+        #: fast Real access (see the module docstring): the value table, indexed by value reference
         self._fast = _FastBlock()
-        self._fast_values: ctypes.Array | None = None
-        self._fast_access: ctypes.Array | None = None
-        self._fast_inputs: list[tuple] = []
+        self._fast_values = (ctypes.c_double * TABLE_SIZE)()
+        self._fast_access = (ctypes.c_uint8 * TABLE_SIZE)()
+        self._fast.values = ctypes.cast(self._fast_values, ctypes.POINTER(ctypes.c_double))
+        self._fast.access = ctypes.cast(self._fast_access, ctypes.POINTER(ctypes.c_uint8))
+        #: copy plans of the scalar Real inputs and outputs (built at the end of initialization)
+        self._fast_inputs: list[tuple] | None = None
         self._fast_outputs: list[tuple] = []
         self._fast_on = False
+        self._fast.step = type(self).do_step
+        self._fast.slave = id(self)
         _register_fast_block(self, self._fast)
 
     # ----------------------------------------------------------------------------------------------------------
@@ -222,8 +237,10 @@ class Slave(Fmi2Slave):
         variability: Fmi2Variability | None = None,
         initial: Fmi2Initial | None = None,
         initial_depends_on: Callable[[int], list[str]] | None = None,
-    ) -> None:
-        """Register ``name[1]..name[n]`` as views into the list ``values`` (which must stay the same object).
+    ) -> Sequence[float]:
+        """Register ``name[1]..name[n]``, starting at ``values``; return the sequence that holds them, which the
+        slave must keep and read and write in place (never rebind it): for an input or an output a ctypes array
+        over the value table, for a parameter the list ``values`` itself.
 
         ``initial_depends_on(i)`` gives the dependencies of element ``i`` (0-based) of a calculated output.
         """
@@ -232,6 +249,14 @@ class Slave(Fmi2Slave):
             raise ValueError(f"{name}: {n} values but {len(descriptions)} descriptions")
         unit_list = [units] * n if isinstance(units, str) else list(units)
         settable = causality in (C.parameter, C.input)
+        if causality in (C.input, C.output):
+            first = len(self.vars)  # pythonfmu numbers variables 0, 1, 2, ... in registration order
+            if first + n > TABLE_SIZE:
+                raise ValueError(f"{name}: value references up to {first + n - 1}, beyond the value table's "
+                                 f"{TABLE_SIZE} entries (raise auvsim_fmi.slave.TABLE_SIZE)")
+            view = (ctypes.c_double * n).from_buffer(self._fast_values, 8 * first)
+            view[:] = [float(v) for v in values]
+            values = view
         for i in range(n):
             self.add(
                 "Real",
@@ -246,6 +271,7 @@ class Slave(Fmi2Slave):
                 initial_depends_on=initial_depends_on(i) if initial_depends_on else None,
             )
             self._slots[len(self.vars) - 1] = (values, i)
+        return values
 
     # ----------------------------------------------------------------------------------------------------------
     # Model description
@@ -375,45 +401,47 @@ class Slave(Fmi2Slave):
     # Fast Real access (see the module docstring)
 
     def _build_fast_table(self) -> None:
-        """The value table and the copy plans: runs of consecutive vector elements become one slice."""
+        """Mark the Real inputs and outputs in the table and plan the copies of the scalar ones: runs of
+        consecutive value references, one ``struct`` call each. (Vector elements live in the table.)"""
         n = max(self.vars) + 1 if self.vars else 0
-        self._fast_values = (ctypes.c_double * max(n, 1))()
-        self._fast_access = (ctypes.c_uint8 * max(n, 1))()
+        scalars: dict[bool, list[tuple]] = {True: [], False: []}
         for vr, var in self.vars.items():
             if self._kind.get(vr) is not UnitReal or var.causality not in (C.input, C.output):
                 continue
             is_input = var.causality == C.input
+            if vr >= TABLE_SIZE:
+                continue  # beyond the table: Python answers for it
             self._fast_access[vr] = _READ | _WRITE if is_input else _READ
-            plan = self._fast_inputs if is_input else self._fast_outputs
-            slot = self._slots.get(vr)
-            last = plan[-1] if plan else None
-            if slot is not None and last is not None and last[0] is _SLICE and last[1] is slot[0] \
-                    and last[3] == slot[1] and last[4] + last[3] - last[2] == vr:
-                plan[-1] = (_SLICE, last[1], last[2], last[3] + 1, last[4], None)
-            elif slot is not None:
-                plan.append((_SLICE, slot[0], slot[1], slot[1] + 1, vr, None))
-            else:
-                plan.append((_ONE, self._getters[vr], 0, 0, vr, self._setters.get(vr)))
-        self._fast.n = n
-        self._fast.values = ctypes.cast(self._fast_values, ctypes.POINTER(ctypes.c_double))
-        self._fast.access = ctypes.cast(self._fast_access, ctypes.POINTER(ctypes.c_uint8))
+            if vr not in self._slots:
+                scalars[is_input].append((vr, _ONE, self._getters[vr], 0, self._setters.get(vr)))
+        self._fast_inputs = _runs(scalars[True])
+        self._fast_outputs = _runs(scalars[False])
+        self._fast.n = min(n, TABLE_SIZE)
 
-    def _to_table(self, plan: list[tuple]) -> None:
+    def _to_table(self, runs: list[tuple]) -> None:
         table = self._fast_values
-        for kind, obj, start, stop, vr, _ in plan:
-            if kind is _SLICE:
-                table[vr:vr + stop - start] = obj[start:stop]
-            else:
-                table[vr] = float(obj())
+        for offset, packer, parts in runs:
+            values: list[float] = []
+            for kind, obj, start, stop, _ in parts:
+                if kind is _SLICE:
+                    values += obj[start:stop]
+                else:
+                    values.append(float(obj()))
+            packer.pack_into(table, offset, *values)
 
     def _from_table(self) -> None:
         """Copy the inputs the host wrote into the table to the slave's lists and attributes."""
         table = self._fast_values
-        for kind, obj, start, stop, vr, setter in self._fast_inputs:
-            if kind is _SLICE:
-                obj[start:stop] = table[vr:vr + stop - start]
-            else:
-                setter(table[vr])
+        for offset, packer, parts in self._fast_inputs:
+            values = packer.unpack_from(table, offset)
+            i = 0
+            for kind, obj, start, stop, setter in parts:
+                if kind is _SLICE:
+                    obj[start:stop] = values[i:i + stop - start]
+                    i += stop - start
+                else:
+                    setter(values[i])
+                    i += 1
 
     def _fast_enable(self, on: bool) -> None:
         """Hand the Real inputs and outputs to the loader's table (``on``) or take them back into Python."""
@@ -422,7 +450,7 @@ class Slave(Fmi2Slave):
             self._fast.enabled = 0
             self._fast_on = False
         if on and self._fast.attached:
-            if self._fast_values is None:
+            if self._fast_inputs is None:
                 self._build_fast_table()
             self._to_table(self._fast_inputs)
             self._to_table(self._fast_outputs)
@@ -469,18 +497,21 @@ class Slave(Fmi2Slave):
         self.initialized = True
         self._fast_enable(True)
 
-    @_balanced
     def do_step(self, current_time: float, step_size: float) -> bool:
+        # called once per FMU and step: _balanced's work is done inline here
         try:
-            if not (step_size > 0.0 and math.isfinite(step_size)):
+            if not (0.0 < step_size < math.inf):
                 raise ValueError(f"communication step size must be a finite number > 0 s, got {step_size!r}")
             if not self.initialized:
                 raise ValueError("do_step called before initialization was completed")
             if self._fast_on:
-                self._from_table()
-            self.step(current_time, step_size)
-            if self._fast_on:
-                self._to_table(self._fast_outputs)
+                if self._fast_inputs:
+                    self._from_table()
+                self.step(current_time, step_size)
+                if self._fast_outputs:
+                    self._to_table(self._fast_outputs)
+            else:
+                self.step(current_time, step_size)
         except (ValueError, ArithmeticError) as exc:
             self.log(
                 f"{self.instance_name}: step from t = {current_time!r} s (h = {step_size!r} s) failed: {exc}; "
@@ -488,6 +519,9 @@ class Slave(Fmi2Slave):
                 Fmi2Status.error,
             )
             return False
+        except BaseException:
+            _OVER_RELEASED.append((type(self), self, self.log_queue))
+            raise
         return True
 
     # ----------------------------------------------------------------------------------------------------------
@@ -518,3 +552,23 @@ class Slave(Fmi2Slave):
 
 
 _SLICE, _ONE = "slice", "one"
+
+
+def _runs(elements: list[tuple]) -> list[tuple]:
+    """Group ``(vr, kind, obj, index, setter)`` of table entries, in value reference order, into runs of
+    consecutive value references: ``(byte offset, struct packer, parts)``, each part ``(kind, obj, start,
+    stop, setter)`` (a slice of a vector's list, or one scalar's getter and setter)."""
+    runs: list[tuple[int, list[tuple], int]] = []  # (first vr, parts, count)
+    for vr, kind, obj, index, setter in elements:
+        if runs and runs[-1][0] + runs[-1][2] == vr:
+            first, parts, count = runs[-1]
+            last = parts[-1]
+            if kind is _SLICE and last[0] is _SLICE and last[1] is obj and last[3] == index:
+                parts[-1] = (_SLICE, obj, last[2], index + 1, None)
+            else:
+                parts.append((kind, obj, index, index + 1, setter) if kind is _SLICE else (kind, obj, 0, 0, setter))
+            runs[-1] = (first, parts, count + 1)
+        else:
+            part = (kind, obj, index, index + 1, setter) if kind is _SLICE else (kind, obj, 0, 0, setter)
+            runs.append((vr, [part], 1))
+    return [(8 * first, struct.Struct(f"={count}d"), parts) for first, parts, count in runs]

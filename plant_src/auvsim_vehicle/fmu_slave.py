@@ -34,7 +34,7 @@ class AUVPlant(Slave):
         self.tau_limit_scale = 1.0
         self.eta0 = [0.0] * 6
         self.nu0 = [0.0] * 6
-        # inputs
+        # inputs (add_vector below replaces each input and output list with its place in the value table)
         self.tau = [0.0] * 6
         self.v_current = [0.0] * 3
         # outputs (views of the state, refreshed after each step)
@@ -57,23 +57,23 @@ class AUVPlant(Slave):
                         descriptions=[f"initial {t}" for t in ETA_TEXT])
         self.add_vector("nu0", self.nu0, causality=C.parameter, variability=V.fixed, units=NU_UNITS,
                         descriptions=[f"initial {t}" for t in NU_TEXT])
-        self.add_vector("tau", self.tau, causality=C.input, units=FORCE_UNITS,
-                        descriptions=[f"commanded generalized force: {t}" for t in TAU_TEXT])
-        self.add_vector("v_current", self.v_current, causality=C.input, units="m/s", descriptions=[
+        self.tau = self.add_vector("tau", self.tau, causality=C.input, units=FORCE_UNITS,
+                                   descriptions=[f"commanded generalized force: {t}" for t in TAU_TEXT])
+        self.v_current = self.add_vector("v_current", self.v_current, causality=C.input, units="m/s", descriptions=[
             "current velocity towards north, NED", "current velocity towards east, NED",
             "current velocity downwards, NED"])
-        self.add_vector("eta", self.eta, causality=C.output, units=ETA_UNITS, descriptions=ETA_TEXT,
-                        initial=I.calculated, initial_depends_on=lambda i: [f"eta0[{i + 1}]"])
-        self.add_vector("nu", self.nu, causality=C.output, units=NU_UNITS, descriptions=NU_TEXT,
-                        initial=I.calculated, initial_depends_on=lambda i: [f"nu0[{i + 1}]"])
-        self.add_vector(
+        self.eta = self.add_vector("eta", self.eta, causality=C.output, units=ETA_UNITS, descriptions=ETA_TEXT,
+                                   initial=I.calculated, initial_depends_on=lambda i: [f"eta0[{i + 1}]"])
+        self.nu = self.add_vector("nu", self.nu, causality=C.output, units=NU_UNITS, descriptions=NU_TEXT,
+                                  initial=I.calculated, initial_depends_on=lambda i: [f"nu0[{i + 1}]"])
+        self.nu_r = self.add_vector(
             "nu_r", self.nu_r, causality=C.output, units=NU_UNITS, initial=I.calculated,
             descriptions=[t.replace("velocity", "velocity relative to the water") for t in NU_TEXT],
             initial_depends_on=lambda i: (
                 [f"nu0[{i + 1}]", "eta0[4]", "eta0[5]", "eta0[6]", "v_current[1]", "v_current[2]", "v_current[3]"]
                 if i < 3 else [f"nu0[{i + 1}]"]),
         )
-        self.add_vector(
+        self.tau_applied = self.add_vector(
             "tau_applied", self.tau_applied, causality=C.output, units=FORCE_UNITS, initial=I.calculated,
             descriptions=[f"generalized force applied over the last step (after thruster limits): {t}"
                           for t in TAU_TEXT],

@@ -56,6 +56,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/types.h>
 #include <wchar.h>
 
 #include "fmi2Functions.h"
@@ -68,18 +69,48 @@
 #define REAL_BINARY AUVSIM_MODEL "_pythonfmu.so"
 
 /* Must match _FastBlock in auvsim_fmi/slave.py. Owned by the Python slave (freed with it in fmi2FreeInstance). */
+typedef struct _object PyObject; /* opaque: the Python C API is reached through the pointers in `py` */
+
 typedef struct {
     int32_t enabled;          /* set by the slave: the table holds the current Real inputs and outputs */
     int32_t attached;         /* set by this loader: the block belongs to an instance the host calls here */
     uint64_t n;               /* table size: value references 0 .. n-1 */
     double *values;           /* values[vr] */
     const uint8_t *access;    /* access[vr]: bit 0 readable from the table, bit 1 writable into it */
+    PyObject *step;           /* the slave class's do_step function (a reference the block holds) */
+    PyObject *slave;          /* the slave itself (borrowed: it outlives the block, which it owns) */
 } auvsim_fast_block;
 
 typedef struct {
     fmi2Component inner;      /* pythonfmu's instance */
     auvsim_fast_block *fast;  /* NULL: every call goes to pythonfmu */
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment environment;
+    fmi2Boolean logging_on;
+    char *name;
 } Instance;
+
+/* The few Python C API functions a direct fmi2DoStep needs, resolved in the process's Python at load time;
+ * `py.ok` is 0 if any is missing (fmi2DoStep then always goes through pythonfmu). */
+static struct {
+    int ok;
+    int (*GILState_Ensure)(void);
+    void (*GILState_Release)(int);
+    PyObject *(*Float_FromDouble)(double);
+    PyObject *(*Object_CallFunctionObjArgs)(PyObject *, ...);
+    int (*Object_IsTrue)(PyObject *);
+    void (*DecRef)(PyObject *);
+    PyObject *(*Object_GetAttrString)(PyObject *, const char *);
+    long (*Long_AsLong)(PyObject *);
+    const char *(*Unicode_AsUTF8)(PyObject *);
+    ssize_t (*List_Size)(PyObject *);
+    PyObject *(*List_GetItem)(PyObject *, ssize_t);
+    int (*List_SetSlice)(PyObject *, ssize_t, ssize_t, PyObject *);
+    void (*Err_Fetch)(PyObject **, PyObject **, PyObject **);
+    void (*Err_NormalizeException)(PyObject **, PyObject **, PyObject **);
+    PyObject *(*Object_Repr)(PyObject *);
+    void (*Err_Clear)(void);
+} py;
 
 #define INNER (((Instance *)c)->inner)
 
@@ -160,6 +191,31 @@ static void finalize_at_exit(void) {
         real_finalize();
 }
 
+static void resolve_python_api(void) {
+    int ok = 1;
+#define PY_API(field, symbol)                                                                                \
+    if ((*(void **)&py.field = dlsym(RTLD_DEFAULT, symbol)) == NULL)                                         \
+        ok = 0;
+    PY_API(GILState_Ensure, "PyGILState_Ensure")
+    PY_API(GILState_Release, "PyGILState_Release")
+    PY_API(Float_FromDouble, "PyFloat_FromDouble")
+    PY_API(Object_CallFunctionObjArgs, "PyObject_CallFunctionObjArgs")
+    PY_API(Object_IsTrue, "PyObject_IsTrue")
+    PY_API(DecRef, "Py_DecRef")
+    PY_API(Object_GetAttrString, "PyObject_GetAttrString")
+    PY_API(Long_AsLong, "PyLong_AsLong")
+    PY_API(Unicode_AsUTF8, "PyUnicode_AsUTF8")
+    PY_API(List_Size, "PyList_Size")
+    PY_API(List_GetItem, "PyList_GetItem")
+    PY_API(List_SetSlice, "PyList_SetSlice")
+    PY_API(Err_Fetch, "PyErr_Fetch")
+    PY_API(Err_NormalizeException, "PyErr_NormalizeException")
+    PY_API(Object_Repr, "PyObject_Repr")
+    PY_API(Err_Clear, "PyErr_Clear")
+#undef PY_API
+    py.ok = ok;
+}
+
 static void load(void) {
     Dl_info self;
     char path[4096];
@@ -184,6 +240,7 @@ static void load(void) {
     }
     FMI2_FUNCTIONS(RESOLVE)
 #undef RESOLVE
+    resolve_python_api();
     real_finalize = (void (*)(void))dlsym(handle, "finalizePythonInterpreter");
     if (real_finalize != NULL)
         atexit(finalize_at_exit);
@@ -226,6 +283,12 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     pending_block = NULL;
     if (instance->fast != NULL)
         instance->fast->attached = 1;
+    if (functions != NULL) {
+        instance->logger = functions->logger;
+        instance->environment = functions->componentEnvironment;
+    }
+    instance->logging_on = loggingOn;
+    instance->name = strdup(instanceName != NULL ? instanceName : "");
     return instance;
 }
 
@@ -280,14 +343,115 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
     FMI2_Export ret fmi2##name params { return real.name args; }
 /* (every args list passes INNER, pythonfmu's instance, for the c the host holds) */
 
-FORWARD(fmi2Status, SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]),
-        (INNER, on, n, cats))
 FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     if (c == NULL)
         return;
     if (loaded)
         real.FreeInstance(INNER); /* frees the slave, and with it the fast block */
+    free(((Instance *)c)->name);
     free(c);
+}
+
+FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    ((Instance *)c)->logging_on = on;
+    return real.SetDebugLogging(INNER, on, n, cats);
+}
+
+/* Hand the messages the slave queued (pythonfmu's LogMsg: status, category, msg) to the host's logger, as
+ * pythonfmu does after each call it makes; messages below Warning only with logging on. Holds the GIL. */
+static void flush_log(const Instance *in) {
+    PyObject *queue = py.Object_GetAttrString(in->fast->slave, "log_queue");
+    ssize_t i, n;
+    if (queue == NULL) {
+        py.Err_Clear();
+        return;
+    }
+    n = py.List_Size(queue);
+    for (i = 0; i < n && in->logger != NULL; i++) {
+        PyObject *item = py.List_GetItem(queue, i);
+        PyObject *status = item ? py.Object_GetAttrString(item, "status") : NULL;
+        PyObject *category = item ? py.Object_GetAttrString(item, "category") : NULL;
+        PyObject *msg = item ? py.Object_GetAttrString(item, "msg") : NULL;
+        if (status != NULL && category != NULL && msg != NULL) {
+            long level = py.Long_AsLong(status);
+            const char *cat = py.Unicode_AsUTF8(category);
+            const char *text = py.Unicode_AsUTF8(msg);
+            if (cat != NULL && text != NULL && (in->logging_on || level >= fmi2Warning))
+                in->logger(in->environment, in->name, (fmi2Status)level, cat, "%s", text);
+        }
+        if (status != NULL)
+            py.DecRef(status);
+        if (category != NULL)
+            py.DecRef(category);
+        if (msg != NULL)
+            py.DecRef(msg);
+        py.Err_Clear();
+    }
+    if (n > 0)
+        py.List_SetSlice(queue, 0, n, NULL);
+    py.Err_Clear();
+    py.DecRef(queue);
+}
+
+/* The description of the Python exception now set (malloc'ed; NULL if none can be had), which is cleared.
+ * Holds the GIL. */
+static char *take_exception(void) {
+    PyObject *type = NULL, *value = NULL, *traceback = NULL, *text = NULL;
+    const char *utf8 = NULL;
+    char *copy = NULL;
+    py.Err_Fetch(&type, &value, &traceback);
+    py.Err_NormalizeException(&type, &value, &traceback);
+    if (value != NULL && (text = py.Object_Repr(value)) != NULL && (utf8 = py.Unicode_AsUTF8(text)) != NULL)
+        copy = strdup(utf8);
+    if (text != NULL)
+        py.DecRef(text);
+    if (type != NULL)
+        py.DecRef(type);
+    if (value != NULL)
+        py.DecRef(value);
+    if (traceback != NULL)
+        py.DecRef(traceback);
+    py.Err_Clear();
+    return copy;
+}
+
+/* In step mode, fmi2DoStep calls the slave's do_step directly (what pythonfmu's fmi2DoStep does, without its
+ * C++ layer): True is OK, False Discard (the slave logged why), an exception Fatal. */
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
+    const Instance *in = (const Instance *)c;
+    const auvsim_fast_block *b = in->fast;
+    PyObject *pt, *ph, *result;
+    fmi2Status status;
+    int gil;
+    if (!py.ok || b == NULL || !b->enabled || b->step == NULL || b->slave == NULL)
+        return real.DoStep(in->inner, t, h, noSetPrior);
+    gil = py.GILState_Ensure();
+    pt = py.Float_FromDouble(t);
+    ph = py.Float_FromDouble(h);
+    result = pt && ph ? py.Object_CallFunctionObjArgs(b->step, b->slave, pt, ph, NULL) : NULL;
+    if (pt != NULL)
+        py.DecRef(pt);
+    if (ph != NULL)
+        py.DecRef(ph);
+    if (result != NULL) {
+        int ok = py.Object_IsTrue(result);
+        py.DecRef(result);
+        status = ok > 0 ? fmi2OK : ok == 0 ? fmi2Discard : fmi2Fatal;
+    } else {
+        status = fmi2Fatal;
+    }
+    if (status == fmi2Fatal) {
+        char *what = take_exception();
+        flush_log(in); /* what the slave logged before it failed comes first */
+        if (in->logger != NULL)
+            in->logger(in->environment, in->name, fmi2Fatal, "logStatusFatal", "Fatal py exception encountered: %s",
+                       what != NULL ? what : "(no description)");
+        free(what);
+    } else {
+        flush_log(in);
+    }
+    py.GILState_Release(gil);
+    return status;
 }
 FORWARD(fmi2Status, SetupExperiment,
         (fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start, fmi2Boolean stopDef, fmi2Real stop),
@@ -326,7 +490,6 @@ FORWARD(fmi2Status, SetRealInputDerivatives,
 FORWARD(fmi2Status, GetRealOutputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], fmi2Real v[]),
         (INNER, vr, n, order, v))
-FORWARD(fmi2Status, DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (INNER, t, h, noSetPrior))
 FORWARD(fmi2Status, CancelStep, (fmi2Component c), (INNER))
 FORWARD(fmi2Status, GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *v), (INNER, s, v))
 FORWARD(fmi2Status, GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *v), (INNER, s, v))
