@@ -51,7 +51,7 @@ import difflib
 import functools
 import inspect
 import math
-import textwrap
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal, NamedTuple
@@ -211,8 +211,12 @@ def _require(p: ControllerParameters, name: str, ok, need: str, problems: list[s
 @functools.cache
 def field_docs() -> dict[str, str]:
     """The docstring written under each field of :class:`ControllerParameters` (the FMU's descriptions)."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(ControllerParameters)))
-    body = tree.body[0].body
+    # the module parsed once (inspect.getsource(class) parses it too, and then some: 4x the time)
+    source = __loader__.get_source(__name__) if __loader__ is not None else None
+    if source is None:
+        source = inspect.getsource(sys.modules[__name__])
+    tree = ast.parse(source)
+    body = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "ControllerParameters").body
     docs = {}
     for node, nxt in zip(body, body[1:]):
         if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):

@@ -376,6 +376,7 @@ def _rewrite_deterministic(raw: Path, final: Path, extra: dict[str, bytes] | Non
             raise BuildError(f"{raw.name}: expected an entry {old!r} from pythonfmu, found {sorted(entries)}")
         entries[new] = entries.pop(old)
     entries.update(extra or {})
+    entries.update(bytecode_entries(entries))
     xml = entries.pop("modelDescription.xml").decode("utf-8")
     xml = re.sub(r'\s+generationDateAndTime="[^"]*"', "", xml)
     digest = hashlib.sha256()
@@ -386,6 +387,30 @@ def _rewrite_deterministic(raw: Path, final: Path, extra: dict[str, bytes] | Non
     xml = re.sub(r'guid="[^"]*"', f'guid="{{{guid}}}"', xml, count=1)
     entries["modelDescription.xml"] = xml.encode("utf-8")
     write_reproducible_zip(final, entries)
+
+
+def bytecode_entries(entries: dict[str, bytes]) -> dict[str, bytes]:
+    """``__pycache__`` entries for the Python files under ``resources/``: bytecode of the building Python
+    (the one the FMU runs on, see BuildPython), hash-checked against its source. An FMU is unpacked into a
+    fresh folder each time it is loaded, where Python would otherwise compile every module again at import
+    (about 40 ms for our three FMUs). A stale or foreign entry is ignored by Python, never used: it checks
+    the source's hash, and the file name carries the interpreter's tag."""
+    import py_compile
+
+    tag = sys.implementation.cache_tag
+    if tag is None:
+        return {}
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="auvcosim_pyc_") as tmp:
+        source, compiled = Path(tmp) / "module.py", Path(tmp) / "module.pyc"
+        for name, data in sorted(entries.items()):
+            if name.startswith("resources/") and name.endswith(".py"):
+                source.write_bytes(data)
+                py_compile.compile(str(source), cfile=str(compiled), dfile=name, doraise=True,
+                                   invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+                folder, _, file = name.rpartition("/")
+                out[f"{folder}/__pycache__/{file[:-3]}.{tag}.pyc"] = compiled.read_bytes()
+    return out
 
 
 def write_reproducible_zip(path: Path, entries: dict[str, bytes]) -> None:
