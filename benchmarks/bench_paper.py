@@ -10,10 +10,16 @@
 
 Each measurement runs in a fresh Python process (pythonfmu FMUs share one interpreter per process), and times
 only the run, not the interpreter's start. The best of ``--repeat`` runs is reported.
+
+A second table compares the stepping alone: the plain loop (after a 0.01 s warm-up run, so that its generated
+code is compiled and cached) against auv-cosim's ``RunReport.stepping_time`` (the master's loop from the first
+recorded row to the last, with the CSV pipe and the metrics fed as in a normal run), leaving out what happens
+once per run (reading the SSP, unpacking and instantiating the FMUs, the summary).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import tempfile
@@ -26,12 +32,15 @@ _CODE = {
     "plain loop": """
 from auv_cosim.plain_loop import run_plain_loop
 t = time.perf_counter(); run_plain_loop(stop_time=STOP); wall = time.perf_counter() - t
+run_plain_loop(stop_time=0.01)
+t = time.perf_counter(); run_plain_loop(stop_time=STOP); stepping = time.perf_counter() - t
 """,
     "auv-cosim": """
 from auv_cosim.run import run_scenario
 from auv_cosim.scenario import load_scenario
 s = load_scenario(SCENARIO, stop_time=STOP, progress=False)
-t = time.perf_counter(); run_scenario(s, output_dir=OUT, figures=False); wall = time.perf_counter() - t
+t = time.perf_counter(); r = run_scenario(s, output_dir=OUT, figures=False); wall = time.perf_counter() - t
+stepping = r.report.stepping_time
 """,
     "fmpy.ssp": """
 from auv_cosim.engines import run_fmpy_ssp
@@ -44,14 +53,16 @@ t = time.perf_counter(); run_libcosim(SSP, STOP, 0.01); wall = time.perf_counter
 }
 
 
-def measure(name: str, stop: float) -> float:
+def measure(name: str, stop: float) -> tuple[float, float | None]:
+    """(wall time, stepping time or None) of one run in a fresh process."""
     with tempfile.TemporaryDirectory() as out:
         code = (f"import time, json\nSTOP = {stop!r}\nSCENARIO = {str(PAPER_SCENARIO)!r}\nSSP = {str(SSP)!r}\n"
-                f"OUT = {out!r}\n" + _CODE[name] + "print(json.dumps(wall))")
+                f"OUT = {out!r}\nstepping = None\n" + _CODE[name] + "print(json.dumps([wall, stepping]))")
         run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     if run.returncode != 0:
         raise RuntimeError(f"{name} failed:\n{run.stderr[-3000:]}")
-    return float(run.stdout.strip().splitlines()[-1])
+    wall, stepping = json.loads(run.stdout.strip().splitlines()[-1])
+    return wall, stepping
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -61,7 +72,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--only", nargs="+", choices=list(_CODE))
     args = ap.parse_args(argv)
     names = args.only or list(_CODE)
-    walls = {n: min(measure(n, args.stop_time) for _ in range(args.repeat)) for n in names}
+    runs = {n: [measure(n, args.stop_time) for _ in range(args.repeat)] for n in names}
+    walls = {n: min(w for w, _ in r) for n, r in runs.items()}
     floor = walls.get("plain loop")
     ours = walls.get("auv-cosim")
     rows = []
@@ -71,6 +83,15 @@ def main(argv: list[str] | None = None) -> None:
                      f"{w / floor:.2f}" if floor else "-", f"{w / ours:.2f}" if ours else "-"])
     print(f"paper scenario, {args.stop_time:g} s simulated at 0.01 s, best of {args.repeat}")
     print(table(["engine", "wall time [s]", "real-time factor", "vs plain loop", "vs auv-cosim"], rows))
+    if "plain loop" in runs and "auv-cosim" in runs:
+        n = round(args.stop_time / 0.01)
+        plain = min(st for _, st in runs["plain loop"])
+        cosim = min(st for _, st in runs["auv-cosim"])
+        print(f"\nstepping only ({n} steps; best of {args.repeat})")
+        print(table(["engine", "stepping [s]", "us per step", "real-time factor of the stepping", "vs plain loop"],
+                    [["plain loop", f"{plain:.3f}", f"{plain / n * 1e6:.1f}", f"{args.stop_time / plain:.0f}x", "1.00"],
+                     ["auv-cosim", f"{cosim:.3f}", f"{cosim / n * 1e6:.1f}", f"{args.stop_time / cosim:.0f}x",
+                      f"{cosim / plain:.2f}"]]))
 
 
 if __name__ == "__main__":

@@ -95,6 +95,11 @@ class RunReport:
     rows: int
     error: str | None = None
     warnings: list[str] = field(default_factory=list)
+    #: of ``wall_time``: instantiating and initializing the FMUs (and a restore), then stepping
+    setup_time: float = 0.0
+    stepping_time: float = 0.0
+    #: the inner loop that stepped: "compiled" or "python"
+    loop: str = ""
 
     @property
     def real_time_factor(self) -> float:
@@ -270,7 +275,7 @@ class _Rows:
     """The rows of one run: each is written to the recorder's file descriptor at once (if it named one) and
     kept in a block that goes to the recorder and the sink when full and at the end of the run."""
 
-    BLOCK_ROWS = 256
+    BLOCK_ROWS = 2048  # the metrics' numpy work per block is worth ~1 us per row at 256 rows, 0.2 us at 2048
 
     def __init__(self, master: Master):
         self.row = master.row
@@ -617,6 +622,8 @@ class Master:
         s = self.settings
         h, t0, n = s.step_size, s.start_time, s.n_steps
         wall0 = _time.perf_counter()
+        stepping0 = None
+        self._stepped: float | None = None
         self._k = 0
         status, error = "completed", None
         previous = self._install_interrupt()
@@ -625,6 +632,7 @@ class Master:
             if self.restore is not None:
                 self._k = self._at_step = restore_state(self, self.restore)
             k0 = self._k
+            stepping0 = _time.perf_counter()
             rows_out = self._rows = _Rows(self)
             self.row[0] = t0 + k0 * h
             rows_out.record()
@@ -646,6 +654,7 @@ class Master:
             if status == "completed":
                 for action in events.get(n, ()):
                     action()
+            self._stepped = _time.perf_counter()
         except StepError as exc:
             status, error = "failed", str(exc)
             raise
@@ -659,7 +668,11 @@ class Master:
             for inst in self.instances:
                 inst.free()
             k, rows = self._k, self._rows.count if self._rows is not None else 0
-            self.report = RunReport(status, k, k * h, _time.perf_counter() - wall0, rows, error, self.warnings)
+            end = _time.perf_counter()
+            started = stepping0 if stepping0 is not None else end
+            stepped = self._stepped if self._stepped is not None else end
+            self.report = RunReport(status, k, k * h, end - wall0, rows, error, self.warnings,
+                                    setup_time=started - wall0, stepping_time=stepped - started, loop=self.loop)
         return self.report
 
     def _step_status(self, inst: Instance, t: float, status: int) -> None:

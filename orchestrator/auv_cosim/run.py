@@ -202,6 +202,9 @@ def summary_of(result: RunResult, wiring: Wiring) -> dict[str, Any]:
         "simulated_time_s": r.time,
         "rows_recorded": r.rows,
         "wall_time_s": r.wall_time,
+        "setup_time_s": r.setup_time,
+        "stepping_time_s": r.stepping_time,
+        "inner_loop": r.loop,
         "real_time_factor": r.real_time_factor,
         "warnings": r.warnings,
         "settings": {
