@@ -358,12 +358,17 @@ _CALL_DO_STEP, _CALL_SET, _CALL_GET, _CALL_WRITE = range(4)
 
 
 def _load_stepper() -> Any:
-    """``auvcosim_run`` of the compiled loop, or ``None`` if the extension was not built."""
+    """``auvcosim_run`` of the compiled loop, or ``None`` if the extension was not built.
+
+    It is called through ``ctypes.PyDLL``, which keeps the GIL: a Python FMU takes the GIL at each of its
+    calls (PyGILState_Ensure), which costs next to nothing for the thread that already holds it, and about
+    a microsecond per step of mutex traffic for one that has to take it back. The loop's stretches are short
+    (at most 1/200 of the run), so other Python threads (a progress bar) wait at most that long."""
     try:
         from . import _stepper
     except ImportError:
         return None
-    run = ctypes.CDLL(_stepper.__file__).auvcosim_run  # CDLL: the GIL is released while the FMUs step
+    run = ctypes.PyDLL(_stepper.__file__).auvcosim_run
     run.argtypes = [ctypes.POINTER(_Plan), ctypes.c_int64, ctypes.c_int64, ctypes.POINTER(_Outcome)]
     run.restype = ctypes.c_int
     return run

@@ -222,7 +222,7 @@ __attribute__((visibility("default"))) int auvcosim_run(const auvcosim_plan *p, 
 }
 
 /* An importable module, so that Python finds this library's file; the loop itself is called with ctypes
- * (which releases the GIL, which the Python FMUs take while they step). */
+ * (PyDLL: the calling thread keeps the GIL, which the Python FMUs then take for free; see master.py). */
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_stepper",
                                     "The master's inner loop in C; see auv_cosim/native/stepper.c.", -1,
                                     NULL, NULL, NULL, NULL, NULL};
