@@ -115,3 +115,21 @@ def test_a_vector_input_or_output_is_its_place_in_the_table(driver, built_fmu):
     d.fmu.doStep(0.0, 0.01)
     assert d.get_vector("nu", 6)[0] == slave.nu[0] > 0.0
 
+
+
+def test_an_output_packer_takes_consecutive_real_outputs_only():
+    from auvsim_testfmu.fmu_slave import SignalProbe
+
+    slave = SignalProbe(instance_name="in-process")  # no loader: the table is still the storage
+    pack = slave.output_packer("y")
+    pack(2.5)
+    y = next(vr for vr, var in slave.vars.items() if var.name == "y")
+    assert slave.get_real([y]) == [2.5]
+    for names, problem in ((("u",), "is not a Real output"), (("y", "count"), "is not a Real output"),
+                           (("nothing",), "no variable 'nothing'")):
+        with pytest.raises(ValueError, match=problem):
+            slave.output_packer(*names)
+    from auvsim_vehicle.fmu_slave import AUVPlant
+
+    with pytest.raises(ValueError, match="do not have consecutive value references"):
+        AUVPlant(instance_name="in-process").output_packer("eta", "tau_applied")

@@ -71,8 +71,6 @@ class FuzzySMC(Slave):
         self.eta_d = [0.0] * 6
         self.s = [0.0] * 6
         self.K = [0.0] * 6
-        self.region_value = 0.0
-        self.inside = 0.0
 
         self.add("String", "vehicle", causality=C.parameter, description=(
             "nominal vehicle parameter set of the controller's model: a shipped name (odin_like) or the path "
@@ -114,6 +112,7 @@ class FuzzySMC(Slave):
         self.add("Real", "inside", causality=C.output, unit="1", initial=I.exact, description=(
             "1 when the pose is inside the whole region (sphere and all three attitude bands), else 0; a Real "
             "so that all outputs are read with one getReal"))
+        self._pack_outputs = self.output_packer("tau", "eta_d", "s", "K", "region_value", "inside")
 
     # ------------------------------------------------------------------------------------------------------------
 
@@ -143,12 +142,7 @@ class FuzzySMC(Slave):
         self._write(self.controller.advance(current_time, step_size, self.eta, self.nu))
 
     def _write(self, out: ControllerOutput) -> None:
-        self.tau[:] = out.tau
-        self.eta_d[:] = out.eta_d
-        self.s[:] = out.s
-        self.K[:] = out.K
-        self.region_value = out.region_value
-        self.inside = out.inside
+        self._pack_outputs(*out.tau, *out.eta_d, *out.s, *out.K, out.region_value, out.inside)
 
     def internal_state(self) -> dict[str, Any]:
         return {"controller": self.controller.get_state() if self.controller else None,

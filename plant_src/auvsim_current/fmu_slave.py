@@ -60,12 +60,11 @@ class OceanCurrent(Slave):
                           "current velocity downwards, NED"],
             initial_depends_on=lambda i: ["mode", "speed", "direction", "vertical_angle", "speed_min", "speed_max"])
         self.add("Real", "current_speed", causality=C.output, unit="m/s", initial=I.calculated,
-                 getter=lambda: self.model.speed if self.model else 0.0,
                  description="current speed now, after the bounds", initial_depends_on=all_params[:8])
         self.add("Real", "current_direction", causality=C.output, unit="rad", initial=I.calculated,
-                 getter=lambda: self.model.direction if self.model else 0.0,
                  description="horizontal direction of the current now, from north towards east",
                  initial_depends_on=["direction"])
+        self._pack_outputs = self.output_packer("v_current", "current_speed", "current_direction")
 
     def _parameters(self) -> CurrentParameters:
         values = {f.name: getattr(self, f.name) for f in dataclasses.fields(CurrentParameters)}
@@ -76,7 +75,7 @@ class OceanCurrent(Slave):
 
     def initialize(self) -> None:
         self.model = CurrentModel(self._parameters())
-        self.v_current[:] = self.model.velocity()
+        self._publish()
 
     def step(self, current_time: float, step_size: float) -> None:
         model = self.model
@@ -88,7 +87,11 @@ class OceanCurrent(Slave):
         v = model.velocity()
         if not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
             raise ArithmeticError(f"current velocity is not finite: {v}")
-        self.v_current[:] = v
+        self._pack_outputs(*v, model.speed, model.direction)
+
+    def _publish(self) -> None:
+        model = self.model
+        self._pack_outputs(*model.velocity(), model.speed, model.direction)
 
     def internal_state(self) -> dict[str, Any]:
         return {"model": self.model.get_state() if self.model else None}
@@ -96,4 +99,4 @@ class OceanCurrent(Slave):
     def restore_internal_state(self, state: dict[str, Any]) -> None:
         if state["model"] is not None:
             self.model.set_state(state["model"])
-            self.v_current[:] = self.model.velocity()
+            self._publish()

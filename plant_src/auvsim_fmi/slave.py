@@ -151,6 +151,10 @@ class Slave(Fmi2Slave):
         self._plans: dict[tuple, list[tuple]] = {}
         self._initial_deps: dict[str, list[str] | None] = {}
         self._output_deps: dict[str, list[str] | None] = {}
+        #: value references of each vector, by name
+        self._vector_vrs: dict[str, list[int]] = {}
+        #: scalar Real outputs that live in the value table (see output_packer)
+        self._table_scalars: set[int] = set()
         self.initialized = False
         #: fast Real access (see the module docstring): the value table, indexed by value reference
         self._fast = _FastBlock()
@@ -271,7 +275,44 @@ class Slave(Fmi2Slave):
                 initial_depends_on=initial_depends_on(i) if initial_depends_on else None,
             )
             self._slots[len(self.vars) - 1] = (values, i)
+        self._vector_vrs[name] = list(range(len(self.vars) - n, len(self.vars)))
         return values
+
+    def output_packer(self, *names: str) -> Callable[..., None]:
+        """A function that writes the Real outputs ``names`` (vectors and scalars, which must have consecutive
+        value references in this order) into the value table in one ``struct`` call: ``pack(*values)`` with
+        every element, in order. A scalar named here lives in the table from now on (its value is what was
+        last packed, 0.0 before); a vector's sequence sees the packed values. Call it after declaring them."""
+        by_name = {var.name: vr for vr, var in self.vars.items()}
+        vrs: list[int] = []
+        scalars = []
+        for name in names:
+            if name in self._vector_vrs:
+                vrs += self._vector_vrs[name]
+            elif name in by_name:
+                vr = by_name[name]
+                vrs.append(vr)
+                scalars.append(vr)
+            else:
+                raise ValueError(f"output_packer: no variable {name!r}")
+        for vr in vrs:
+            var = self.vars[vr]
+            if self._kind[vr] is not UnitReal or var.causality != C.output:
+                raise ValueError(f"output_packer: {var.name!r} is not a Real output")
+        if vrs != list(range(vrs[0], vrs[0] + len(vrs))) or vrs[-1] >= TABLE_SIZE:
+            raise ValueError(f"output_packer: {names} do not have consecutive value references in the value "
+                             f"table (they have {vrs})")
+        table = self._fast_values
+        for vr in scalars:
+            self._table_scalars.add(vr)
+            self._getters[vr] = lambda vr=vr: table[vr]
+            self.vars[vr].getter = self._getters[vr]
+        packer, offset = struct.Struct(f"={len(vrs)}d"), 8 * vrs[0]
+
+        def pack(*values: float) -> None:
+            packer.pack_into(table, offset, *values)
+
+        return pack
 
     # ----------------------------------------------------------------------------------------------------------
     # Model description
@@ -412,7 +453,7 @@ class Slave(Fmi2Slave):
             if vr >= TABLE_SIZE:
                 continue  # beyond the table: Python answers for it
             self._fast_access[vr] = _READ | _WRITE if is_input else _READ
-            if vr not in self._slots:
+            if vr not in self._slots and vr not in self._table_scalars:
                 scalars[is_input].append((vr, _ONE, self._getters[vr], 0, self._setters.get(vr)))
         self._fast_inputs = _runs(scalars[True])
         self._fast_outputs = _runs(scalars[False])

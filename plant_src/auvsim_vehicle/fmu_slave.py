@@ -79,6 +79,7 @@ class AUVPlant(Slave):
                           for t in TAU_TEXT],
             initial_depends_on=lambda i: ["vehicle", "limit_tau", "tau_limit_scale", f"tau[{i + 1}]"],
         )
+        self._pack_outputs = self.output_packer("eta", "nu", "nu_r", "tau_applied")
 
     # ------------------------------------------------------------------------------------------------------------
 
@@ -112,11 +113,8 @@ class AUVPlant(Slave):
         self._refresh(applied)
 
     def _refresh(self, applied: list[float]) -> None:
-        x = self.x
-        self.eta[:] = x[:6]
-        self.nu[:] = x[6:]
-        self.nu_r[:] = self.model.relative_velocity(x, self.v_current)
-        self.tau_applied[:] = applied
+        x = self.x  # eta and nu
+        self._pack_outputs(*x, *self.model.relative_velocity(x, self.v_current), *applied)
 
     def internal_state(self) -> dict[str, Any]:
         return {"x": list(self.x), "tau_applied": list(self.tau_applied)}
