@@ -8,8 +8,8 @@ long runs with streamed results.
 * vehicles: N independent plant and controller pairs sharing one current, N = 1, 2, 4, 8, 60 s each
   (wall time per vehicle-step should stay constant);
 * memory: peak resident memory of the master process and of the CSV writer child, for 600, 1800 and 3600 s
-  of the paper's scenario with every step streamed to disk and the metrics computed from the file (it should
-  not grow with the run's length).
+  of the paper's scenario with every step streamed to disk and the metrics computed as the rows are recorded
+  (it should not grow with the run's length).
 
 Every run is a fresh Python process (``resource.getrusage``'s peak is per process).
 """
@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> None:
             r = run(stop)
             rows.append([f"{stop:g}", r["rows"], f"{r['rss_kb'] / 1024:.0f}", f"{r['child_rss_kb'] / 1024:.0f}",
                          f"{r['wall']:.0f}"])
-        print("\npeak memory against run length (every step streamed; metrics read back in chunks)")
+        print("\npeak memory against run length (every step streamed; metrics computed as the rows are recorded)")
         print(table(["simulated [s]", "rows", "master peak RSS [MiB]", "CSV writer peak RSS [MiB]", "wall [s]"],
                     rows))
 

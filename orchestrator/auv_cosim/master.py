@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import gc
 import logging
 import math
 import os
@@ -628,6 +629,7 @@ class Master:
         h, t0, n = s.step_size, s.start_time, s.n_steps
         wall0 = _time.perf_counter()
         stepping0 = None
+        frozen = False
         self._stepped: float | None = None
         self._k = 0
         status, error = "completed", None
@@ -637,6 +639,10 @@ class Master:
             if self.restore is not None:
                 self._k = self._at_step = restore_state(self, self.restore)
             k0 = self._k
+            # everything allocated so far (modules, model descriptions, the FMUs' objects) lives through the
+            # run: keep it out of the garbage collector's scans while stepping (measured: 4 % of a run)
+            gc.freeze()
+            frozen = True
             stepping0 = _time.perf_counter()
             rows_out = self._rows = _Rows(self)
             self.row[0] = t0 + k0 * h
@@ -667,6 +673,8 @@ class Master:
             status, error = "failed", str(exc)
             raise
         finally:
+            if frozen:
+                gc.unfreeze()
             self._restore_interrupt(previous)
             if self._rows is not None:
                 self._rows.flush()
