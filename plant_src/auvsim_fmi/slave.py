@@ -22,7 +22,8 @@ What it adds, and why:
   indexed by value reference) that the FMU's loader binary (``native/fmi2_python_loader.c`` in the
   orchestrator) reads and writes itself in step mode, so that ``fmi2GetReal``/``fmi2SetReal`` of inputs and
   outputs never enter Python, and it calls ``do_step`` directly. Vector elements live in the table all the
-  time (no copying). Scalar inputs and outputs live in attributes: at the end of initialization they are
+  time (no copying), and so do the scalar outputs a slave publishes with :meth:`Slave.output_packer`.
+  Other scalar inputs and outputs live in attributes: at the end of initialization they are
   copied into the table, which then becomes authoritative; each ``do_step`` copies the scalar inputs from
   the table before :meth:`Slave.step` and the scalar outputs back after it; Python's own
   ``get_real``/``set_real`` (reached for any other request) keep both sides equal; ``terminate`` hands the
@@ -35,8 +36,8 @@ What it adds, and why:
   it releases its references to the slave class, the slave instance and its log queue, without clearing
   them, and releases them again when the instance is freed. Each such exception would leave those objects one
   reference short, and the host later crashes in the garbage collector. Every method pythonfmu calls is
-  therefore wrapped by :func:`_balanced`, which keeps one extra reference to the three objects before the
-  exception leaves Python.
+  therefore wrapped by :func:`_balanced` (``do_step`` does the same inline), which keeps one extra reference
+  to the three objects before the exception leaves Python.
 """
 from __future__ import annotations
 
@@ -145,7 +146,7 @@ class Slave(Fmi2Slave):
         self._getters: dict[int, Callable[[], Any]] = {}
         self._setters: dict[int, Callable[[Any], None]] = {}
         self._kind: dict[int, type] = {}
-        #: vector elements: value reference -> (the vector's list, index)
+        #: vector elements: value reference -> (the vector's sequence, index)
         self._slots: dict[int, tuple[list, int]] = {}
         #: cached batch plans, see _plan
         self._plans: dict[tuple, list[tuple]] = {}

@@ -44,10 +44,11 @@
  * Python, whenever the slave marks the table authoritative (block->enabled). Any other request (another
  * type, a parameter, a value reference outside the table, or the table disabled: before the end of
  * initialization, after fmi2Terminate) goes to pythonfmu as before. A request is answered entirely from the
- * table or entirely by pythonfmu, never split. The slave reads its inputs from the table at the start of
- * each step and writes its outputs into it at the end (and after initialization and a state restore); see
- * the slave's "Fast Real access" notes. The instance the host sees is the loader's own small struct that
- * holds pythonfmu's instance and the block, so no lookup or lock is needed per call.
+ * table or entirely by pythonfmu, never split. The slave's vectors live in the table; its scalar inputs and
+ * outputs are copied at each step (see the slave's "Fast Real access" notes). In step mode fmi2DoStep, too,
+ * skips pythonfmu: it calls the slave class's do_step itself (fmi2DoStep below). The instance the host sees
+ * is the loader's own small struct that holds pythonfmu's instance, the block and the host's logger, so no
+ * lookup or lock is needed per call.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
