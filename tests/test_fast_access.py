@@ -133,3 +133,21 @@ def test_an_output_packer_takes_consecutive_real_outputs_only():
 
     with pytest.raises(ValueError, match="do not have consecutive value references"):
         AUVPlant(instance_name="in-process").output_packer("eta", "tau_applied")
+
+
+def test_reset_gives_a_fresh_instance_and_the_loader_its_new_table(driver, built_fmu):
+    """pythonfmu's fmi2Reset replaces the Python slave: the loader must serve the new one's table."""
+    d = driver(built_fmu("AUVPlant"), "plant-reset")
+    d.initialize()
+    d.set_vector("tau", [10.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    d.fmu.doStep(0.0, 0.01)
+    assert d.get_vector("nu", 6)[0] > 0.0
+    d.fmu.reset()
+    assert d.get_vector("nu", 6) == [0.0] * 6 and d.get_vector("tau", 6) == [0.0] * 6
+    d.fmu.setupExperiment(startTime=0.0)
+    d.initialize()
+    d.fmu.doStep(0.0, 0.01)
+    assert d.get_vector("nu", 6) == [0.0] * 6  # no force since the reset: still at rest
+    d.set_vector("tau", [10.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # into the new slave's table, which its step reads
+    d.fmu.doStep(0.01, 0.01)
+    assert d.get_vector("nu", 6)[0] > 0.0

@@ -353,6 +353,21 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     free(c);
 }
 
+/* pythonfmu's fmi2Reset replaces the Python slave by a new instance, which registers a new block (the old
+ * one is freed with the old slave). */
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
+    Instance *in = (Instance *)c;
+    fmi2Status status;
+    in->fast = NULL;
+    pending_block = NULL;
+    status = real.Reset(in->inner);
+    in->fast = pending_block;
+    pending_block = NULL;
+    if (in->fast != NULL)
+        in->fast->attached = 1;
+    return status;
+}
+
 FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     ((Instance *)c)->logging_on = on;
     return real.SetDebugLogging(INNER, on, n, cats);
@@ -460,7 +475,6 @@ FORWARD(fmi2Status, SetupExperiment,
 FORWARD(fmi2Status, EnterInitializationMode, (fmi2Component c), (INNER))
 FORWARD(fmi2Status, ExitInitializationMode, (fmi2Component c), (INNER))
 FORWARD(fmi2Status, Terminate, (fmi2Component c), (INNER))
-FORWARD(fmi2Status, Reset, (fmi2Component c), (INNER))
 FORWARD(fmi2Status, GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
         (INNER, vr, n, v))
 FORWARD(fmi2Status, GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),
