@@ -22,8 +22,8 @@ import sys
 import time
 
 #: Pause between reads while rows trickle in: the master's writes then fill the pipe's buffer without
-#: waking this process for every row.
-IDLE_PAUSE = 0.01
+#: waking this process for every row (at the end of a run the master waits up to this long for the last rows).
+IDLE_PAUSE = 0.003
 
 
 def main(argv: list[str]) -> int:
@@ -60,4 +60,7 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    code = main(sys.argv[1:])
+    sys.stderr.flush()
+    # the file is closed and flushed: skip the interpreter's teardown, which the master would wait for
+    os._exit(code)
