@@ -12,6 +12,23 @@ from auv_cosim.fmi import make_callbacks
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(scope="session", autouse=True)
+def fmu_cache(tmp_path_factory):
+    """FMUs are unpacked into a cache of this test session (auv_cosim.fmi.CACHE_ENV), not the user's; the
+    command-line runs the tests start inherit it."""
+    import os
+
+    from auv_cosim.fmi import CACHE_ENV
+
+    before = os.environ.get(CACHE_ENV)
+    os.environ[CACHE_ENV] = str(tmp_path_factory.mktemp("cache"))
+    yield Path(os.environ[CACHE_ENV])
+    if before is None:
+        del os.environ[CACHE_ENV]
+    else:
+        os.environ[CACHE_ENV] = before
+
+
 @pytest.fixture(scope="session")
 def build_dir(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("fmus")

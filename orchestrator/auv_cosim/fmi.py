@@ -5,6 +5,8 @@ import atexit
 import hashlib
 import os
 import shutil
+import tempfile
+import zipfile
 from collections.abc import Callable
 from ctypes import byref
 from pathlib import Path
@@ -62,8 +64,15 @@ def forget_instance(instance: str) -> None:
 # the first copy unpacked in a process (one interpreter for all of them), so that copy must outlive every later
 # instance: it cannot be deleted when its instance is freed. Unpacking every FMU anew for each run therefore
 # left about 0.9 MB per FMU and run in the temporary folder (2.7 MB a run of the paper's system; a study of
-# 1000 runs, 2.7 GB). Each distinct FMU is now unpacked once per process and removed when the process exits.
+# 1000 runs, 2.7 GB). Each distinct FMU is unpacked once: into the user's cache (see unpack_once), or, where
+# there is none, once per process into a temporary folder removed when the process exits.
 _UNPACKED: dict[str, str] = {}
+_TEMPORARY: list[str] = []
+
+#: Environment variable naming the folder FMUs are unpacked into, one subfolder per distinct FMU file;
+#: "off" (or "0", "no", "") unpacks into temporary folders instead. Default: $XDG_CACHE_HOME/auv-cosim or
+#: ~/.cache/auv-cosim.
+CACHE_ENV = "AUV_COSIM_CACHE"
 
 
 def file_sha256(path: str | Path) -> str:
@@ -76,19 +85,63 @@ def file_sha256(path: str | Path) -> str:
 
 
 def unpack_once(fmu: str | Path) -> str:
-    """The folder ``fmu`` is unpacked in, unpacking it only if no FMU with the same bytes was unpacked in this
-    process before (instances of one FMU then share one unpacked copy, and one shared library)."""
-    from fmpy import extract
+    """The folder ``fmu`` is unpacked in, unpacking it only if no FMU with the same bytes was unpacked before
+    (instances of one FMU then share one unpacked copy, and one shared library).
 
+    The folder is ``<cache>/fmus/<SHA-256 of the file>`` (see :data:`CACHE_ENV`), shared by every process of
+    the user and kept between runs: unpacking the paper's three FMUs (207 files) takes about 25 ms, 4 % of a
+    run. A folder appears there only whole (unpacked beside it, then renamed), so a process that is killed
+    or loses a race leaves nothing half done in its place. Without a usable cache the FMU is unpacked into a
+    temporary folder, once per process, removed at exit."""
     key = file_sha256(fmu)
     folder = _UNPACKED.get(key)
     if folder is None or not os.path.isdir(folder):
-        if not _UNPACKED:
-            atexit.register(_remove_unpacked)
-        folder = _UNPACKED[key] = extract(str(fmu))
+        folder = _UNPACKED[key] = _unpack_cached(fmu, key) or _unpack_temporary(fmu)
+    return folder
+
+
+def cache_folder() -> Path | None:
+    """Where FMUs are unpacked for good (``None``: the cache is switched off)."""
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        return None if value.strip().lower() in ("", "0", "off", "no") else Path(value) / "fmus"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "auv-cosim" / "fmus"
+
+
+def _unpack_cached(fmu: str | Path, key: str) -> str | None:
+    root = cache_folder()
+    if root is None:
+        return None
+    final = root / key
+    if final.is_dir():
+        return str(final)
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        partial = tempfile.mkdtemp(prefix=f".{key[:12]}-", dir=root)
+        try:
+            with zipfile.ZipFile(fmu) as z:
+                z.extractall(partial)
+            os.rename(partial, final)
+        except OSError:
+            shutil.rmtree(partial, ignore_errors=True)
+            if not final.is_dir():  # not another process's copy that won the rename: give up on the cache
+                raise
+        return str(final)
+    except (OSError, zipfile.BadZipFile):
+        return None
+
+
+def _unpack_temporary(fmu: str | Path) -> str:
+    from fmpy import extract
+
+    if not _TEMPORARY:
+        atexit.register(_remove_unpacked)
+    folder = extract(str(fmu))
+    _TEMPORARY.append(folder)
     return folder
 
 
 def _remove_unpacked() -> None:
-    for folder in _UNPACKED.values():
+    for folder in _TEMPORARY:
         shutil.rmtree(folder, ignore_errors=True)
