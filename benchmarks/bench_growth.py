@@ -1,7 +1,7 @@
 """How the cost grows: with the simulated duration, with the number of vehicles, and the peak memory of
 long runs with streamed results.
 
-    .venv/bin/python benchmarks/bench_growth.py [--skip-memory]
+    .venv/bin/python benchmarks/bench_growth.py [--skip-memory] [--repeat 3]
 
 * duration: the paper's scenario for 30, 60, 120 and 240 s (wall time per simulated second should stay
   constant);
@@ -11,7 +11,8 @@ long runs with streamed results.
   of the paper's scenario with every step streamed to disk and the metrics computed as the rows are recorded
   (it should not grow with the run's length).
 
-Every run is a fresh Python process (``resource.getrusage``'s peak is per process).
+Every run is a fresh Python process (``resource.getrusage``'s peak is per process); each timed point is the
+fastest of ``--repeat`` runs (the memory runs are single).
 """
 from __future__ import annotations
 
@@ -79,11 +80,15 @@ def fleet_scenario(n: int, folder: Path) -> Path:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-memory", action="store_true", help="skip the 600/1800/3600 s memory runs")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs per point, the fastest reported")
     args = ap.parse_args(argv)
+
+    def fastest(*a, **k) -> dict:
+        return min((run(*a, **k) for _ in range(args.repeat)), key=lambda r: r["wall"])
 
     rows = []
     for stop in (30.0, 60.0, 120.0, 240.0):
-        r = run(stop)
+        r = fastest(stop)
         rows.append([f"{stop:g}", f"{r['wall']:.2f}", f"{r['wall'] / stop * 1000:.1f}", f"{stop / r['wall']:.0f}x"])
     print("wall time against simulated duration (paper's scenario)")
     print(table(["simulated [s]", "wall [s]", "wall per simulated s [ms]", "real-time factor"], rows))
@@ -92,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         base = None
         for n in (1, 2, 4, 8):
-            r = run(60.0, fleet_scenario(n, Path(tmp)))
+            r = fastest(60.0, fleet_scenario(n, Path(tmp)))
             per = r["wall"] / (n * r["steps"]) * 1e6
             base = base or per
             rows.append([n, 1 + 2 * n, f"{r['wall']:.2f}", f"{per:.0f}", f"{per / base:.2f}"])
