@@ -313,3 +313,20 @@ def test_a_killed_run_leaves_every_completed_step_on_disk(paper_ssp, tmp_path):
     whole.write_text("\n".join(lines[:-1]) + "\n")
     assert len(read_csv(whole)) == len(rows)  # fmpy reads it too
     assert not math.isnan(rows["plant.eta[1]"][-1])
+
+
+@LOOPS
+def test_a_recorder_that_fails_fails_the_run_and_says_so(probe_fmu, tmp_path, loop):
+    class Broken:
+        def open(self, columns, kinds):
+            return None
+
+        def rows(self, block):
+            raise OSError("disk full")
+
+    spec, comps = probe_system(probe_fmu, 2)
+    master = Master(check_system(spec, comps), RunSettings(stop_time=30.0, step_size=0.01), recorder=Broken(),
+                    compiled=loop)
+    with pytest.raises(OSError, match="disk full"):
+        master.run()
+    assert master.report.status == "failed" and "disk full" in master.report.error

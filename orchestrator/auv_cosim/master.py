@@ -669,8 +669,11 @@ class Master:
         except StepError as exc:
             status, error = "failed", str(exc)
             raise
-        except FMICallException as exc:  # a get/set outside _step
+        except FMICallException as exc:  # a get or set call failed
             status, error = "failed", str(exc)
+            raise
+        except Exception as exc:  # the recorder, the results pipe, a checkpoint handler...
+            status, error = "failed", f"{type(exc).__name__}: {exc}"
             raise
         finally:
             if frozen:
