@@ -27,9 +27,9 @@ the checkpoint and steps on from its step ``k`` (recording ``t_k`` first); only 
 are applied. The loop does no extra work per step for either.
 
 The master keeps one row (time, then every FMU's outputs): each FMU writes its Real outputs straight into it
-with one ``fmi2GetReal`` per step, and each Real input is set straight from it, one ``fmi2SetReal`` per run of
-side-by-side sources (Integer and Boolean values go through small ctypes buffers). The per-step calls go to
-the FMU's own functions, not through fmpy's Python wrappers.
+with one ``fmi2GetReal`` per step, and its Real inputs are gathered from it for one ``fmi2SetReal`` (Integer
+and Boolean values go through small ctypes buffers). The steps run in C (``native/stepper.c``) or, without
+it, in Python; either way the per-step calls go to the FMU's own functions, not through fmpy's wrappers.
 FMI status: ``Warning`` is logged and the run goes on; ``Discard``, ``Error`` and ``Fatal`` stop the run with a
 :class:`StepError` naming the FMU, the time, the status and the FMU's own messages. Everything recorded up
 to that point is already on disk. Ctrl-C stops the run at the end of the current step.
@@ -312,10 +312,18 @@ class _Rows:
         if self._recorder is not None:
             self._recorder.rows(part)
         if self._sink is not None:
-            for values in part.tolist():
-                for i in self._integers:
-                    values[i] = int(values[i])
+            for values in rows_as_lists(part, self._integers):
                 self._sink(values)
+
+
+def rows_as_lists(block: np.ndarray, integer_columns: Sequence[int]) -> list[list]:
+    """Rows of the master's float64 block as lists, the Integer and Boolean columns as ints."""
+    out = block.tolist()
+    if integer_columns:
+        for values in out:
+            for i in integer_columns:
+                values[i] = int(values[i])
+    return out
 
 
 def _write_all(fd: int, row: np.ndarray) -> None:
@@ -378,12 +386,8 @@ def _load_stepper() -> Any:
 _STEPPER = _load_stepper()
 
 
-#: Real inputs of one FMU are set in at most this many calls, one per run of side-by-side sources.
-MAX_RUNS = 3
-
-
 def _gathered_write(fmu: FMU2Slave, row: np.ndarray, entries: list[tuple]) -> Callable[[], None]:
-    """Set Real inputs whose sources are scattered over the row: gather them, then one call."""
+    """Set an FMU's Real inputs: gathered from their sources' places in the row, then one call."""
     where = np.array([at for *_, at in entries], dtype=np.intp)
     buf = np.zeros(len(entries))
     batch = _Batch(fmu, "Real", [vr for vr, *_ in entries], _pointer(buf, 0))
@@ -548,9 +552,9 @@ class Master:
             offset = inst.bind_outputs(self.row, offset)
 
     def _connect(self) -> None:
-        """Bind every connection. A destination's Real inputs are set in one call per run of inputs whose
-        sources sit side by side in the row, straight from the row; with more than :data:`MAX_RUNS` runs they
-        are gathered into one buffer first. Integer and Boolean inputs are gathered in Python."""
+        """Bind every connection: per destination and type, the value references and the row positions of their
+        sources (:attr:`Instance.input_groups`, what the C loop gathers), and the same as one Python call
+        (Real inputs gathered from the row with numpy, Integer and Boolean ones in Python)."""
         grouped: dict[tuple[str, str], list[tuple[int, np.ndarray, int, int]]] = {}
         for conn in self.wiring.connections:
             src = self.by_name[conn.start.component]
@@ -560,21 +564,11 @@ class Master:
             idx = names.index(conn.start.variable)
             grouped.setdefault((conn.end.component, kind), []).append(
                 (dst_var.valueReference, values, idx, src.offsets[kind] + idx))
-        row = self.row
         for (comp, kind), entries in grouped.items():
             inst = self.by_name[comp]
             inst.input_groups.append((kind, [vr for vr, *_ in entries], [at for *_, at in entries]))
             if kind == "Real":
-                runs: list[tuple[list[int], int]] = []
-                for vr, _, _, at in entries:
-                    if runs and runs[-1][1] + len(runs[-1][0]) == at:
-                        runs[-1][0].append(vr)
-                    else:
-                        runs.append(([vr], at))
-                if len(runs) <= MAX_RUNS:
-                    inst._writes += [_Batch(inst.fmu, kind, vrs, _pointer(row, at)).write for vrs, at in runs]
-                else:
-                    inst._writes.append(_gathered_write(inst.fmu, row, entries))
+                inst._writes.append(_gathered_write(inst.fmu, self.row, entries))
             else:
                 inst._writes.append(_python_write(_Batch(inst.fmu, kind, [vr for vr, *_ in entries]),
                                                   [(values, idx) for _, values, idx, _ in entries]))

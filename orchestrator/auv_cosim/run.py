@@ -24,7 +24,7 @@ import numpy as np
 from . import __version__
 from .checkpoint import Checkpoint, load_checkpoint, steps_of
 from .errors import StepError
-from .master import Master, RunReport, RunSettings
+from .master import Master, RunReport, RunSettings, rows_as_lists
 from .results import CsvPipe, CsvStream, write_json
 from .scenario import Scenario
 from .ssp import read_ssp
@@ -157,9 +157,7 @@ class _Recorder:
         write = self.stream.write
 
         def text(block: np.ndarray) -> None:
-            for values in block.tolist():
-                for i in integers:
-                    values[i] = int(values[i])
+            for values in rows_as_lists(block, integers):
                 write(values)
 
         self._text = text

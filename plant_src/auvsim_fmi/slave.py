@@ -443,8 +443,8 @@ class Slave(Fmi2Slave):
     # Fast Real access (see the module docstring)
 
     def _build_fast_table(self) -> None:
-        """Mark the Real inputs and outputs in the table and plan the copies of the scalar ones: runs of
-        consecutive value references, one ``struct`` call each. (Vector elements live in the table.)"""
+        """Mark the Real inputs and outputs in the table and plan the copies of the scalar ones that live in
+        attributes (vector elements and packed outputs live in the table)."""
         n = max(self.vars) + 1 if self.vars else 0
         scalars: dict[bool, list[tuple]] = {True: [], False: []}
         for vr, var in self.vars.items():
@@ -455,35 +455,22 @@ class Slave(Fmi2Slave):
                 continue  # beyond the table: Python answers for it
             self._fast_access[vr] = _READ | _WRITE if is_input else _READ
             if vr not in self._slots and vr not in self._table_scalars:
-                scalars[is_input].append((vr, _ONE, self._getters[vr], 0, self._setters.get(vr)))
+                scalars[is_input].append((vr, self._getters[vr], self._setters.get(vr)))
         self._fast_inputs = _runs(scalars[True])
         self._fast_outputs = _runs(scalars[False])
         self._fast.n = min(n, TABLE_SIZE)
 
     def _to_table(self, runs: list[tuple]) -> None:
         table = self._fast_values
-        for offset, packer, parts in runs:
-            values: list[float] = []
-            for kind, obj, start, stop, _ in parts:
-                if kind is _SLICE:
-                    values += obj[start:stop]
-                else:
-                    values.append(float(obj()))
-            packer.pack_into(table, offset, *values)
+        for offset, packer, getters, _ in runs:
+            packer.pack_into(table, offset, *[float(get()) for get in getters])
 
     def _from_table(self) -> None:
-        """Copy the inputs the host wrote into the table to the slave's lists and attributes."""
+        """Copy the scalar inputs the host wrote into the table to the slave's attributes."""
         table = self._fast_values
-        for offset, packer, parts in self._fast_inputs:
-            values = packer.unpack_from(table, offset)
-            i = 0
-            for kind, obj, start, stop, setter in parts:
-                if kind is _SLICE:
-                    obj[start:stop] = values[i:i + stop - start]
-                    i += stop - start
-                else:
-                    setter(values[i])
-                    i += 1
+        for offset, packer, _, setters in self._fast_inputs:
+            for setter, value in zip(setters, packer.unpack_from(table, offset)):
+                setter(value)
 
     def _fast_enable(self, on: bool) -> None:
         """Hand the Real inputs and outputs to the loader's table (``on``) or take them back into Python."""
@@ -596,21 +583,14 @@ class Slave(Fmi2Slave):
 _SLICE, _ONE = "slice", "one"
 
 
-def _runs(elements: list[tuple]) -> list[tuple]:
-    """Group ``(vr, kind, obj, index, setter)`` of table entries, in value reference order, into runs of
-    consecutive value references: ``(byte offset, struct packer, parts)``, each part ``(kind, obj, start,
-    stop, setter)`` (a slice of a vector's list, or one scalar's getter and setter)."""
-    runs: list[tuple[int, list[tuple], int]] = []  # (first vr, parts, count)
-    for vr, kind, obj, index, setter in elements:
-        if runs and runs[-1][0] + runs[-1][2] == vr:
-            first, parts, count = runs[-1]
-            last = parts[-1]
-            if kind is _SLICE and last[0] is _SLICE and last[1] is obj and last[3] == index:
-                parts[-1] = (_SLICE, obj, last[2], index + 1, None)
-            else:
-                parts.append((kind, obj, index, index + 1, setter) if kind is _SLICE else (kind, obj, 0, 0, setter))
-            runs[-1] = (first, parts, count + 1)
+def _runs(scalars: list[tuple]) -> list[tuple]:
+    """Group ``(vr, getter, setter)`` of scalar table entries, in value reference order, into runs of consecutive
+    value references: ``(byte offset, struct packer, getters, setters)``, one ``struct`` call per run."""
+    runs: list[tuple[int, list, list]] = []  # (first vr, getters, setters)
+    for vr, getter, setter in scalars:
+        if runs and runs[-1][0] + len(runs[-1][1]) == vr:
+            runs[-1][1].append(getter)
+            runs[-1][2].append(setter)
         else:
-            part = (kind, obj, index, index + 1, setter) if kind is _SLICE else (kind, obj, 0, 0, setter)
-            runs.append((vr, [part], 1))
-    return [(8 * first, struct.Struct(f"={count}d"), parts) for first, parts, count in runs]
+            runs.append((vr, [getter], [setter]))
+    return [(8 * first, struct.Struct(f"={len(getters)}d"), getters, setters) for first, getters, setters in runs]

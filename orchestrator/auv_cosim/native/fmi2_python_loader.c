@@ -299,22 +299,13 @@ FMI2_Export int auvsim_fast_register(auvsim_fast_block *block) {
     return 1;
 }
 
-static int fast_readable(const auvsim_fast_block *b, const fmi2ValueReference vr[], size_t n) {
+/* 1 if the table answers for every one of vr[0..n-1] with this access bit (1 read, 2 write). */
+static int from_table(const auvsim_fast_block *b, const fmi2ValueReference vr[], size_t n, uint8_t bit) {
     size_t i;
     if (b == NULL || !b->enabled)
         return 0;
     for (i = 0; i < n; i++)
-        if (vr[i] >= b->n || !(b->access[vr[i]] & 1))
-            return 0;
-    return 1;
-}
-
-static int fast_writable(const auvsim_fast_block *b, const fmi2ValueReference vr[], size_t n) {
-    size_t i;
-    if (b == NULL || !b->enabled)
-        return 0;
-    for (i = 0; i < n; i++)
-        if (vr[i] >= b->n || !(b->access[vr[i]] & 2))
+        if (vr[i] >= b->n || !(b->access[vr[i]] & bit))
             return 0;
     return 1;
 }
@@ -322,7 +313,7 @@ static int fast_writable(const auvsim_fast_block *b, const fmi2ValueReference vr
 FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     const auvsim_fast_block *b = ((Instance *)c)->fast;
     size_t i;
-    if (!fast_readable(b, vr, n))
+    if (!from_table(b, vr, n, 1))
         return real.GetReal(INNER, vr, n, v);
     for (i = 0; i < n; i++)
         v[i] = b->values[vr[i]];
@@ -332,7 +323,7 @@ FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[
 FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     auvsim_fast_block *b = ((Instance *)c)->fast;
     size_t i;
-    if (!fast_writable(b, vr, n))
+    if (!from_table(b, vr, n, 2))
         return real.SetReal(INNER, vr, n, v);
     for (i = 0; i < n; i++)
         b->values[vr[i]] = v[i];
