@@ -1,9 +1,14 @@
-"""A child process that turns packed rows into the results CSV, so the formatting runs on another core.
+"""CSV text of result rows, and the child process that writes the results CSV of long runs.
 
-Formatting a float as text costs about half a microsecond in CPython, several times the cost of the model
-arithmetic per value: a row of 80 values takes 40 to 60 us, as much as a whole co-simulation step. The
-master therefore hands rows to this process as raw doubles through a pipe; the child writes them as text and
-flushes after every batch it reads.
+:func:`csv_lines` formats rows: reals in their shortest form that reads back to the same double (``orjson``'s
+Ryu-style formatter, 10 to 30 times faster than Python's ``repr`` and exact in the same way: ``0.00001``
+where ``repr`` writes ``1e-05``), ``nan``/``inf`` as ``repr`` writes them, integer and boolean columns as
+integers.
+
+The child: formatting a row of 80 floats with ``repr`` took 40 to 70 us, as much as a whole co-simulation
+step, and even at a few microseconds a row the formatting belongs on the other core. The master therefore
+hands rows to this process as raw doubles through a pipe; the child writes them as text and flushes after
+every batch it reads.
 
 Crash safety: what the master has written into the pipe is in the kernel's buffer; if the master dies (even
 by SIGKILL) the pipe reaches end-of-file and the child still writes every row it received. The child ignores
@@ -20,10 +25,55 @@ import signal
 import struct
 import sys
 import time
+from collections.abc import Sequence
+
+import orjson
 
 #: Pause between reads while rows trickle in: the master's writes then fill the pipe's buffer without
 #: waking this process for every row (at the end of a run the master waits up to this long for the last rows).
 IDLE_PAUSE = 0.003
+
+
+def csv_lines(rows: Sequence[Sequence[float]], integer_columns: Sequence[int] = ()) -> bytes:
+    """The CSV lines (each ending in a newline) of ``rows``, equally long sequences of numbers (Python or
+    numpy scalars); the values at ``integer_columns`` and booleans are written as integers."""
+    if not rows:
+        return b""
+    if integer_columns:
+        rows = [list(row) for row in rows]
+        for row in rows:
+            for i in integer_columns:
+                row[i] = int(row[i])
+    text = orjson.dumps(rows, default=_number)[2:-2].replace(b"],[", b"\n") + b"\n"
+    if b'"' in text or b"{" in text or b"[" in text or b"]" in text:  # a string, mapping or sequence
+        for row in rows:
+            for value in row:
+                if isinstance(value, (str, dict, list, tuple)):
+                    _number(value)
+    if b"true" in text or b"false" in text:  # bools (checked on the text: one scan, not one per value)
+        text = text.replace(b"true", b"1").replace(b"false", b"0")
+    if b"null" in text:  # orjson writes NaN and infinities as null: those as repr writes them
+        lines = text.split(b"\n")
+        for i, line in enumerate(lines):
+            if b"null" in line:
+                values = line.split(b",")
+                lines[i] = b",".join(_non_finite(rows[i][j]) if v == b"null" else v for j, v in enumerate(values))
+        text = b"\n".join(lines)
+    return text
+
+
+def _non_finite(value: object) -> bytes:
+    number = _number(value)  # None is no number
+    return repr(float(number)).encode("ascii")
+
+
+def _number(value: object) -> int | float:
+    """A numpy scalar (or any other number orjson does not know) as a Python int or float."""
+    item = getattr(value, "item", None)
+    number = item() if item is not None else value
+    if isinstance(number, (int, float)) and not isinstance(value, str):
+        return number
+    raise TypeError(f"a results row holds {value!r} ({type(value).__name__}); expected numbers")
 
 
 def main(argv: list[str]) -> int:
@@ -32,7 +82,7 @@ def main(argv: list[str]) -> int:
     fd = sys.stdin.fileno()
     width = 1 + len(kinds)
     size = 8 * width
-    formats = [repr] + [repr if k == "r" else (lambda v: str(int(v))) for k in kinds]
+    integers = [i + 1 for i, k in enumerate(kinds) if k != "r"]
     unpack = struct.Struct(f"={width}d").iter_unpack
     header = b""
     while not header.endswith(b"\n"):
@@ -40,8 +90,8 @@ def main(argv: list[str]) -> int:
         if not chunk:
             return 1
         header += chunk
-    with open(path, "w", encoding="utf-8", newline="\n") as out:
-        out.write(header.decode("utf-8"))
+    with open(path, "wb") as out:
+        out.write(header)
         out.flush()
         pending = b""
         while True:
@@ -54,7 +104,7 @@ def main(argv: list[str]) -> int:
             n = len(pending) // size
             if n:
                 body, pending = pending[: n * size], pending[n * size:]
-                out.write("".join(",".join([f(v) for f, v in zip(formats, row)]) + "\n" for row in unpack(body)))
+                out.write(csv_lines(list(unpack(body)), integers))
                 out.flush()
     return 0
 

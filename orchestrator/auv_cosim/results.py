@@ -1,7 +1,7 @@
 """Results on disk: a CSV streamed row by row in fmpy's format, and a summary JSON.
 
 The CSV has ``time`` first, then ``instance.variable`` columns, quoted names in the header, one row per
-recorded step, floats in their shortest exact form (``repr``), booleans as 0/1 (the FMI cross-check rules),
+recorded step, floats in their shortest exact form (:func:`.csv_writer.csv_lines`), booleans as 0/1 (the FMI cross-check rules),
 so ``fmpy.util.read_csv`` reads it back exactly. Each row is handed to the operating system as soon as it is
 written, so a crash or Ctrl-C leaves every completed step on disk.
 """
@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from .csv_writer import csv_lines
+
 
 class CsvStream:
     """Write a CSV row by row; use as a context manager, or call :meth:`close`."""
@@ -29,15 +31,19 @@ class CsvStream:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.columns = ["time", *columns]
         self.rows = 0
-        self._file = open(self.path, "w", encoding="utf-8", newline="\n")
-        self._file.write(",".join(f'"{c}"' for c in self.columns) + "\n")
+        self._file = open(self.path, "wb")
+        self._file.write((",".join(f'"{c}"' for c in self.columns) + "\n").encode("utf-8"))
         self._file.flush()
 
     def write(self, row: Sequence[float]) -> None:
         """One row: the time, then one value per column (floats, ints or bools)."""
-        self._file.write(",".join(map(repr, row)) + "\n")
+        self.write_rows([row])
+
+    def write_rows(self, rows: Sequence[Sequence[float]], integer_columns: Sequence[int] = ()) -> None:
+        """Rows like :meth:`write`'s, at once; the values at ``integer_columns`` (indices in a row) as integers."""
+        self._file.write(csv_lines(rows, integer_columns))
         self._file.flush()
-        self.rows += 1
+        self.rows += len(rows)
 
     def close(self) -> None:
         if not self._file.closed:

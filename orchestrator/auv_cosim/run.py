@@ -24,7 +24,7 @@ import numpy as np
 from . import __version__
 from .checkpoint import Checkpoint, load_checkpoint, steps_of
 from .errors import StepError
-from .master import Master, RunReport, RunSettings, rows_as_lists
+from .master import Master, RunReport, RunSettings
 from .results import CsvPipe, CsvStream, write_json
 from .scenario import Scenario
 from .ssp import read_ssp
@@ -154,13 +154,8 @@ class _Recorder:
             return self.stream.fd
         self.stream = CsvStream(self.path, columns)
         integers = [i + 1 for i, k in enumerate(kinds) if k == "i"]
-        write = self.stream.write
-
-        def text(block: np.ndarray) -> None:
-            for values in rows_as_lists(block, integers):
-                write(values)
-
-        self._text = text
+        write = self.stream.write_rows
+        self._text = lambda block: write(block.tolist(), integers)
         return None
 
     def rows(self, block: np.ndarray) -> None:
