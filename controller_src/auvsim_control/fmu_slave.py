@@ -139,7 +139,8 @@ class FuzzySMC(Slave):
         self._write(self.controller.output)
 
     def step(self, current_time: float, step_size: float) -> None:
-        self._write(self.controller.advance(current_time, step_size, self.eta, self.nu))
+        # the inputs as lists: a ctypes view costs 0.1 us per element read, a slice copies them at once
+        self._write(self.controller.advance(current_time, step_size, self.eta[:], self.nu[:]))
 
     def _write(self, out: ControllerOutput) -> None:
         self._pack_outputs(*out.tau, *out.eta_d, *out.s, *out.K, out.region_value, out.inside)

@@ -124,6 +124,11 @@ class CurrentModel:
         """NED current velocity now, m/s."""
         return current_velocity_ned(self.speed, self.direction, self.params.vertical_angle)
 
+    def outputs(self) -> tuple[float, float, float, float, float]:
+        """``(*velocity(), speed, direction)``, each computed once (the FMU's outputs at every step)."""
+        speed, direction = self.speed, self.direction
+        return (*current_velocity_ned(speed, direction, self.params.vertical_angle), speed, direction)
+
     def advance(self, h: float) -> None:
         """Advance the process by ``h`` seconds (exact discretisation; nothing changes in constant mode)."""
         if not (h > 0.0 and math.isfinite(h)):

@@ -84,14 +84,13 @@ class OceanCurrent(Slave):
         if self.speed != p.speed or self.direction != p.direction or self.vertical_angle != p.vertical_angle:
             model.params = dataclasses.replace(p, **{n: getattr(self, n) for n in _TUNABLE})
         model.advance(step_size)
-        v = model.velocity()
-        if not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
-            raise ArithmeticError(f"current velocity is not finite: {v}")
-        self._pack_outputs(*v, model.speed, model.direction)
+        out = model.outputs()
+        if not (math.isfinite(out[0]) and math.isfinite(out[1]) and math.isfinite(out[2])):
+            raise ArithmeticError(f"current velocity is not finite: {list(out[:3])}")
+        self._pack_outputs(*out)
 
     def _publish(self) -> None:
-        model = self.model
-        self._pack_outputs(*model.velocity(), model.speed, model.direction)
+        self._pack_outputs(*self.model.outputs())
 
     def internal_state(self) -> dict[str, Any]:
         return {"model": self.model.get_state() if self.model else None}

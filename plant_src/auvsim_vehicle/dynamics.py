@@ -99,7 +99,7 @@ class VehicleModel:
     def saturate(self, tau: Sequence[float], limit: bool = False, scale: float = 1.0) -> list[float]:
         """The force the thrusters deliver: ``tau`` clipped to ``+-scale * tau_max`` when ``limit`` is on."""
         if not limit:
-            return [float(t) for t in tau]
+            return [*map(float, tau)]
         return [min(max(float(t), -scale * m), scale * m) for t, m in zip(tau, self._tau_max)]
 
     def relative_velocity(self, x: Sequence[float], v_current: Sequence[float]) -> list[float]:

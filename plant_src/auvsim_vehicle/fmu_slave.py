@@ -105,16 +105,19 @@ class AUVPlant(Slave):
         self._refresh(self.model.saturate(self.tau, self.limit_tau, self.tau_limit_scale))
 
     def step(self, current_time: float, step_size: float) -> None:
-        tau, v_current = self.tau, self.v_current  # rk4_step rejects non-finite values, naming them
+        # the inputs as lists (a ctypes view costs 0.1 us per element read; a slice copies them at once);
+        # rk4_step rejects non-finite values, naming them
+        tau, v_current = self.tau[:], self.v_current[:]
         if not self.tau_limit_scale > 0:
             raise ValueError(f"parameter 'tau_limit_scale' must be > 0, got {self.tau_limit_scale!r}")
         applied = self.model.saturate(tau, self.limit_tau, self.tau_limit_scale)
         self.x = self.model.rk4_step(self.x, applied, v_current, step_size, self.n_substeps)
-        self._refresh(applied)
+        self._refresh(applied, v_current)
 
-    def _refresh(self, applied: list[float]) -> None:
+    def _refresh(self, applied: list[float], v_current: Any = None) -> None:
         x = self.x  # eta and nu
-        self._pack_outputs(*x, *self.model.relative_velocity(x, self.v_current), *applied)
+        v = self.v_current if v_current is None else v_current
+        self._pack_outputs(*x, *self.model.relative_velocity(x, v), *applied)
 
     def internal_state(self) -> dict[str, Any]:
         return {"x": list(self.x), "tau_applied": list(self.tau_applied)}
