@@ -330,3 +330,49 @@ def test_a_recorder_that_fails_fails_the_run_and_says_so(probe_fmu, tmp_path, lo
     with pytest.raises(OSError, match="disk full"):
         master.run()
     assert master.report.status == "failed" and "disk full" in master.report.error
+
+
+class _Blocks:
+    """A recorder that keeps each block it is handed."""
+
+    def __init__(self):
+        self.blocks = []
+
+    def open(self, columns, kinds):
+        return None
+
+    def rows(self, block):
+        self.blocks.append(block.copy())
+
+    @property
+    def sizes(self):
+        return [len(b) for b in self.blocks]
+
+
+@LOOPS
+def test_the_recorder_gets_whole_blocks_not_one_per_stretch_of_the_loop(probe_fmu, loop):
+    # 3000 steps: the compiled loop returns to Python 200 times (progress), the blocks are still whole
+    from auv_cosim.master import _Rows
+
+    recorder = _Blocks()
+    spec, comps = probe_system(probe_fmu, 2)
+    master = Master(check_system(spec, comps), RunSettings(stop_time=30.0, step_size=0.01), recorder=recorder,
+                    compiled=loop, progress=lambda k, n: None)
+    assert master.run().status == "completed"
+    assert recorder.sizes == [_Rows.BLOCK_ROWS, 3001 - _Rows.BLOCK_ROWS]
+    rows = np.concatenate(recorder.blocks)
+    np.testing.assert_allclose(rows[:, 0], np.arange(3001) * 0.01, rtol=0, atol=1e-9)
+    assert rows[-1, master.columns.index("p0.count") + 1] == 3000
+
+
+@LOOPS
+def test_a_slow_run_hands_its_rows_on_while_it_runs(probe_fmu, monkeypatch, loop):
+    from auv_cosim.master import _Rows
+
+    monkeypatch.setattr(_Rows, "FLUSH_SECONDS", 0.0)  # every stretch of the loop has taken "too long"
+    recorder = _Blocks()
+    spec, comps = probe_system(probe_fmu, 2)
+    master = Master(check_system(spec, comps), RunSettings(stop_time=10.0, step_size=0.01), recorder=recorder,
+                    compiled=loop)
+    master.run()
+    assert len(recorder.sizes) > 10 and sum(recorder.sizes) == 1001

@@ -274,9 +274,11 @@ class RowRecorder(Protocol):
 
 class _Rows:
     """The rows of one run: each is written to the recorder's file descriptor at once (if it named one) and
-    kept in a block that goes to the recorder and the sink when full and at the end of the run."""
+    kept in a block that goes to the recorder and the sink when full, when it has waited ``FLUSH_SECONDS``
+    (a slow run's rows reach its results file while it runs) and at the end of the run."""
 
-    BLOCK_ROWS = 2048  # the metrics' numpy work per block is worth ~1 us per row at 256 rows, 0.2 us at 2048
+    BLOCK_ROWS = 2048  # the metrics' numpy work per block: 2.5 us per row at 60 rows, 0.2 us at 2048
+    FLUSH_SECONDS = 1.0
 
     def __init__(self, master: Master):
         self.row = master.row
@@ -287,6 +289,7 @@ class _Rows:
         self._sink = master.sink
         self._integers = master._integer_columns
         self.fd = None if self._recorder is None else self._recorder.open(master.columns, master.column_kinds)
+        self._due = _time.perf_counter() + self.FLUSH_SECONDS
 
     def record(self) -> None:
         """Record the master's row as it is now (the Python loop)."""
@@ -295,16 +298,19 @@ class _Rows:
         self.block[self.n] = self.row
         self.n += 1
         self.count += 1
-        if self.n == len(self.block):
+        if self.n == len(self.block) or _time.perf_counter() > self._due:
             self.flush()
 
     def filled(self, n: int) -> None:
-        """The compiled loop wrote ``n`` rows into the empty block (and to the file descriptor)."""
+        """The compiled loop appended rows to the block (and wrote them to the file descriptor): it holds ``n``
+        now. Not handed on after every stretch of the loop: the metrics' numpy work is per block."""
+        self.count += n - self.n
         self.n = n
-        self.count += n
-        self.flush()
+        if n == len(self.block) or _time.perf_counter() > self._due:
+            self.flush()
 
     def flush(self) -> None:
+        self._due = _time.perf_counter() + self.FLUSH_SECONDS
         if not self.n:
             return
         part = self.block[: self.n]
@@ -750,7 +756,6 @@ class Master:
         stops = sorted(step for step in events if step > k0)
         synced = [inst for inst in self.instances if inst._copies]
         k = k0
-        rows_out.flush()  # the C loop fills the block from its first row
         while k < n:
             self._k = k
             if k in events:
@@ -759,6 +764,7 @@ class Master:
             while stops and stops[0] <= k:
                 stops.pop(0)
             end = min(n, stops[0] if stops else n, (k // report_every + 1) * report_every)
+            outcome.rows = rows_out.n  # the C loop appends to the block
             failed = run(ctypes.byref(plan), k, end, ctypes.byref(outcome))
             k += outcome.steps
             self._k = k

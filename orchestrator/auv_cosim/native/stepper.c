@@ -10,8 +10,9 @@
  * it saves is the Python around some ten FMI calls per step (argument conversion, loops, the list of due
  * units): about a microsecond per call.
  *
- * Rows: each recorded row is appended to the block (returned to Python when full) and, if fd >= 0, written
- * to fd as native doubles at once (the CSV writer's pipe), so a killed master loses no recorded row.
+ * Rows: each recorded row is appended to the block (after the out->rows rows already there; the call
+ * returns when it is full) and, if fd >= 0, written to fd as native doubles at once (the CSV writer's pipe),
+ * so a killed master loses no recorded row.
  *
  * A call returns early after a step in which a doStep returned fmi2Warning (Python logs it and calls again),
  * when the block is full, or at the first call that returned Discard, Error, Fatal or Pending (the step is
@@ -76,7 +77,7 @@ typedef struct {
 /* Must match _Outcome in master.py. */
 typedef struct {
     int64_t steps;          /* base steps completed by this call */
-    int64_t rows;           /* rows in the block */
+    int64_t rows;           /* rows in the block (in: those already there, which the call appends to) */
     int32_t unit;           /* the unit of a warning or failure, else -1 */
     int32_t status;         /* its status (for CALL_WRITE: errno) */
     int32_t call;           /* what returned it: CALL_* */
@@ -178,7 +179,9 @@ __attribute__((visibility("default"))) int auvcosim_run(const auvcosim_plan *p, 
                                                          auvcosim_outcome *out) {
     int64_t k, j, g = 0;
     double *row = p->row;
+    const int64_t rows = out->rows;
     memset(out, 0, sizeof *out);
+    out->rows = rows;
     out->unit = -1;
     for (k = k_begin; k < k_end; k++) {
         const double t = p->t0 + (double)k * p->h;
