@@ -50,3 +50,86 @@ def test_an_unwritable_cache_falls_back_to_a_temporary_folder(probe_fmu, tmp_pat
     monkeypatch.setenv(fmi.CACHE_ENV, str(blocker))
     folder = fmi.unpack_once(probe_fmu)
     assert fmi._TEMPORARY == [folder] and (Path(folder) / "modelDescription.xml").is_file()
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The SSP's schema check, once per distinct document
+
+
+def _count_validations(monkeypatch):
+    import fmpy.ssp.ssd
+
+    calls = []
+    real = fmpy.ssp.ssd.validate_tree
+    monkeypatch.setattr(fmpy.ssp.ssd, "validate_tree", lambda tree, schema: calls.append(schema) or real(tree, schema))
+    return calls
+
+
+def _with_ssd(source: Path, target: Path, edit) -> Path:
+    with zipfile.ZipFile(source) as z, zipfile.ZipFile(target, "w") as out:
+        for name in z.namelist():
+            data = z.read(name)
+            out.writestr(name, edit(data) if name == "SystemStructure.ssd" else data)
+    return target
+
+
+def test_an_ssd_that_passed_its_schema_is_not_checked_again(paper_ssp, tmp_path, monkeypatch):
+    from auv_cosim import ssp
+
+    monkeypatch.setenv(fmi.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setattr(fmi, "_PASSED", set())
+    calls = _count_validations(monkeypatch)
+    checked = ["SystemStructureDescription.xsd", "SystemStructureParameterValues.xsd"]  # the SSD, its .ssv
+    ssp.read_ssp(paper_ssp, extract_to=tmp_path / "a")
+    assert calls == checked
+    monkeypatch.setattr(fmi, "_PASSED", set())  # a later process: the cache remembers
+    ssp.read_ssp(paper_ssp, extract_to=tmp_path / "b")
+    assert calls == checked
+    # another document is checked, and one that fails its schema fails every time
+    renamed = _with_ssd(paper_ssp, tmp_path / "renamed.ssp", lambda d: d.replace(b'name="AUVRegionTracking"',
+                                                                                   b'name="Renamed"', 1))
+    ssp.read_ssp(renamed, extract_to=tmp_path / "c")
+    assert calls == [*checked, checked[0]]
+    broken = _with_ssd(paper_ssp, tmp_path / "broken.ssp", lambda d: d.replace(b"<ssd:Elements>", b"<ssd:Elementz>", 1)
+                       .replace(b"</ssd:Elements>", b"</ssd:Elementz>", 1))
+    for _ in range(2):
+        with pytest.raises(ssp.SystemFileError, match="Elementz"):
+            ssp.read_ssp(broken, extract_to=tmp_path / "d")
+    assert calls == [*checked, checked[0], checked[0], checked[0]]
+
+
+def test_without_a_cache_an_ssd_is_checked_once_per_process(paper_ssp, tmp_path, monkeypatch):
+    from auv_cosim import ssp
+
+    monkeypatch.setenv(fmi.CACHE_ENV, "off")
+    monkeypatch.setattr(fmi, "_PASSED", set())
+    calls = _count_validations(monkeypatch)
+    for folder in ("a", "b"):
+        ssp.read_ssp(paper_ssp, extract_to=tmp_path / folder)
+    assert calls == ["SystemStructureDescription.xsd", "SystemStructureParameterValues.xsd"]
+
+
+def test_a_model_description_is_checked_against_the_fmi_schema_once(probe_fmu, tmp_path, monkeypatch):
+    import fmpy
+
+    monkeypatch.setenv(fmi.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setattr(fmi, "_PASSED", set())
+    validated = []
+    real = fmpy.read_model_description
+    monkeypatch.setattr(fmpy, "read_model_description",
+                        lambda path, validate=True: validated.append(validate) or real(path, validate=validate))
+    first = fmi.read_checked_model_description(probe_fmu)
+    monkeypatch.setattr(fmi, "_PASSED", set())  # a later process
+    again = fmi.read_checked_model_description(probe_fmu)
+    assert validated == [True, False]
+    assert [v.name for v in again.modelVariables] == [v.name for v in first.modelVariables]
+    # a model description that breaks the schema fails every time
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(probe_fmu) as z, zipfile.ZipFile(broken, "w") as out:
+        for name in z.namelist():
+            data = z.read(name)
+            out.writestr(name, data.replace(b' guid="', b' guide="', 1) if name == "modelDescription.xml" else data)
+    for _ in range(2):
+        with pytest.raises(Exception, match="guid"):
+            fmi.read_checked_model_description(broken)
+    assert validated == [True, False, True, True]

@@ -10,6 +10,7 @@ import zipfile
 from collections.abc import Callable
 from ctypes import byref
 from pathlib import Path
+from typing import Any
 
 from fmpy.fmi2 import (
     fmi2CallbackAllocateMemoryTYPE,
@@ -100,13 +101,71 @@ def unpack_once(fmu: str | Path) -> str:
     return folder
 
 
-def cache_folder() -> Path | None:
-    """Where FMUs are unpacked for good (``None``: the cache is switched off)."""
+def cache_root() -> Path | None:
+    """The user's cache of this package (see :data:`CACHE_ENV`; ``None``: switched off)."""
     value = os.environ.get(CACHE_ENV)
     if value is not None:
-        return None if value.strip().lower() in ("", "0", "off", "no") else Path(value) / "fmus"
+        return None if value.strip().lower() in ("", "0", "off", "no") else Path(value)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "auv-cosim" / "fmus"
+    return Path(base) / "auv-cosim"
+
+
+# Documents that passed their schema: the SSP's files and the FMUs' model descriptions are checked against the
+# standards' XSDs once per distinct document. A check costs 5-10 ms (lxml parses the XSD each time), a third of
+# what a run of the paper's system spends outside its steps. Remembered by SHA-256 (with fmpy's version: its
+# copy of the XSDs) in the user's cache, <cache>/validated, or in this process when the cache is off.
+_PASSED: set[str] = set()
+
+
+def _passed_key(schema: str, document: bytes) -> str:
+    import fmpy
+
+    return hashlib.sha256(b"\0".join([schema.encode(), fmpy.__version__.encode(), document])).hexdigest()
+
+
+def passed_before(schema: str, document: bytes) -> bool:
+    """Whether ``document`` passed the XSD named ``schema`` before (see :func:`remember_passed`)."""
+    key = _passed_key(schema, document)
+    if key in _PASSED:
+        return True
+    root = cache_root()
+    return root is not None and (root / "validated" / key).is_file()
+
+
+def remember_passed(schema: str, document: bytes) -> None:
+    """Record that ``document`` passed the XSD named ``schema``."""
+    key = _passed_key(schema, document)
+    _PASSED.add(key)
+    root = cache_root()
+    if root is not None:
+        try:
+            (root / "validated").mkdir(parents=True, exist_ok=True)
+            (root / "validated" / key).touch()
+        except OSError:
+            pass  # a read-only cache: checked again in the next process
+
+
+def read_checked_model_description(fmu: str | Path) -> Any:
+    """fmpy's ``read_model_description`` of ``fmu``, its check against the FMI schema done once per distinct
+    modelDescription.xml (:func:`passed_before`); raises what fmpy raises for a broken FMU."""
+    from fmpy import read_model_description
+
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            xml = z.read("modelDescription.xml")
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return read_model_description(str(fmu))  # not an FMU archive: fmpy says what is wrong
+    known = passed_before("modelDescription.xsd", xml)
+    md = read_model_description(str(fmu), validate=not known)
+    if not known:
+        remember_passed("modelDescription.xsd", xml)
+    return md
+
+
+def cache_folder() -> Path | None:
+    """Where FMUs are unpacked for good (``None``: the cache is switched off)."""
+    root = cache_root()
+    return None if root is None else root / "fmus"
 
 
 def _unpack_cached(fmu: str | Path, key: str) -> str | None:

@@ -153,6 +153,12 @@ def _xml_bytes(root: ET.Element) -> bytes:
 
 
 def _validate_xml(data: bytes, schema: str, path: Path) -> None:
+    """Check ``data`` against the SSP ``schema`` (fmpy's copy of the standard's XSDs), once per distinct
+    document (:func:`.fmi.passed_before`)."""
+    from .fmi import passed_before, remember_passed
+
+    if passed_before(schema, data):
+        return
     from fmpy.ssp.ssd import validate_tree
     from lxml import etree
 
@@ -160,6 +166,7 @@ def _validate_xml(data: bytes, schema: str, path: Path) -> None:
         validate_tree(etree.fromstring(data), schema)
     except Exception as exc:  # fmpy raises a bare Exception listing the schema errors
         raise SystemFileError(str(exc), source=str(path)) from exc
+    remember_passed(schema, data)
 
 
 # ---------------------------------------------------------------------------------------------------------------

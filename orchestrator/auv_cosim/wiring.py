@@ -19,10 +19,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from .errors import WiringError
+from .fmi import read_checked_model_description
 from .system import Connection, Endpoint, SystemSpec, Value
 
 TYPES = ("Real", "Integer", "Boolean", "String")
@@ -71,7 +71,7 @@ def load_components(spec: SystemSpec, fmus: dict[str, Path]) -> list[ComponentIn
             problems.append(f"component {comp.name!r}: FMU file not found ({path})")
             continue
         try:
-            md = read_model_description(str(path))
+            md = read_checked_model_description(path)
         except Exception as exc:  # fmpy raises several exception types for broken FMUs
             problems.append(f"component {comp.name!r}: cannot read {Path(path).name}: {exc}")
             continue
