@@ -215,8 +215,10 @@ def field_docs() -> dict[str, str]:
     source = __loader__.get_source(__name__) if __loader__ is not None else None
     if source is None:
         source = inspect.getsource(sys.modules[__name__])
-    tree = ast.parse(source)
-    body = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "ControllerParameters").body
+    # only the class's lines (to the next line that starts in the first column): a quarter of the time
+    lines = source[source.index("\nclass ControllerParameters") + 1:].split("\n")
+    end = next((i for i, line in enumerate(lines) if i and line and not line[0].isspace()), len(lines))
+    body = next(n for n in ast.parse("\n".join(lines[:end])).body if isinstance(n, ast.ClassDef)).body
     docs = {}
     for node, nxt in zip(body, body[1:]):
         if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):

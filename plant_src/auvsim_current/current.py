@@ -104,10 +104,18 @@ class CurrentModel:
 
     def __init__(self, params: CurrentParameters):
         self.params = params
-        self._rng = np.random.Generator(np.random.PCG64(params.seed))
+        self._seed = params.seed
+        self._generator: np.random.Generator | None = None
         self.speed_deviation = 0.0
         self.direction_deviation = 0.0
         self.time = 0.0
+
+    @property
+    def _rng(self) -> np.random.Generator:
+        # made when first needed: importing numpy.random takes 6 ms, and a constant current never draws
+        if self._generator is None:
+            self._generator = np.random.Generator(np.random.PCG64(self._seed))
+        return self._generator
 
     @property
     def speed(self) -> float:
