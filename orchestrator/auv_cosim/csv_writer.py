@@ -14,13 +14,16 @@ Crash safety: what the master has written into the pipe is in the kernel's buffe
 by SIGKILL) the pipe reaches end-of-file and the child still writes every row it received. The child ignores
 SIGINT, so Ctrl-C in a terminal stops the master cleanly and the child drains the pipe.
 
-Protocol: ``python -m auv_cosim.csv_writer PATH KINDS`` where ``KINDS`` has one letter per column after
-``time`` (``r`` real, ``i`` integer or boolean); the header line (quoted names, comma-separated) is the
-first line on stdin, then rows of ``8 * (1 + len(KINDS))`` bytes (native doubles).
+Protocol: ``python -m auv_cosim.csv_writer PATH KINDS [WAKE_FD]`` where ``KINDS`` has one letter per column
+after ``time`` (``r`` real, ``i`` integer or boolean); the header line (quoted names, comma-separated) is the
+first line on stdin, then rows of ``8 * (1 + len(KINDS))`` bytes (native doubles). ``WAKE_FD``, a pipe's read
+end inherited from the master: when the master closes its end (after stdin), an idle pause ends at once,
+so the master waits for the last rows only as long as they take to format, not up to ``IDLE_PAUSE`` more.
 """
 from __future__ import annotations
 
 import os
+import select
 import signal
 import struct
 import sys
@@ -79,6 +82,7 @@ def _number(value: object) -> int | float:
 def main(argv: list[str]) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     path, kinds = argv[0], argv[1]
+    wake = int(argv[2]) if len(argv) > 2 else None
     fd = sys.stdin.fileno()
     width = 1 + len(kinds)
     size = 8 * width
@@ -99,7 +103,10 @@ def main(argv: list[str]) -> int:
             if not chunk:
                 break
             if len(chunk) < 1 << 16:
-                time.sleep(IDLE_PAUSE)
+                if wake is None:
+                    time.sleep(IDLE_PAUSE)
+                else:  # readable (end-of-file) once the master is done
+                    select.select([wake], [], [], IDLE_PAUSE)
             pending += chunk
             n = len(pending) // size
             if n:

@@ -72,10 +72,17 @@ class CsvPipe:
             raise ValueError(f"{len(columns)} columns but {len(kinds)} kinds")
         self.rows = 0
         self._pack = struct.Struct(f"={len(self.columns)}d").pack
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "auv_cosim.csv_writer", str(self.path), kinds],
-            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        )
+        wake, self._wake = os.pipe()  # closed by close(): the child's idle pause ends at once (csv_writer)
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "auv_cosim.csv_writer", str(self.path), kinds, str(wake)],
+                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, pass_fds=(wake,),
+            )
+        except BaseException:
+            os.close(self._wake)
+            raise
+        finally:
+            os.close(wake)
         self._fd = self._proc.stdin.fileno()
         try:  # a larger pipe buffer (Linux): the master never waits for the writer in a normal run
             import fcntl
@@ -104,6 +111,7 @@ class CsvPipe:
         """Close the pipe and wait until the child has written every row."""
         if self._proc.stdin and not self._proc.stdin.closed:
             self._proc.stdin.close()
+            os.close(self._wake)
             err = self._proc.stderr.read().decode("utf-8", "replace")
             code = self._proc.wait()
             if code != 0:
