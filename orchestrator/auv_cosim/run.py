@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
+from . import __version__, metrics
 from .checkpoint import Checkpoint, load_checkpoint, steps_of
 from .errors import StepError
 from .master import Master, RunReport, RunSettings
@@ -142,8 +142,6 @@ class _Recorder:
         self._text: Callable[[np.ndarray], None] | None = None
 
     def open(self, columns: list[str], kinds: str) -> int | None:
-        from . import metrics
-
         if self.kappa_r is not None:
             try:
                 self.feed = metrics.RowFeed(columns, self.kappa_r)
