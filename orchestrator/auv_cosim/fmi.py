@@ -70,9 +70,10 @@ def forget_instance(instance: str) -> None:
 _UNPACKED: dict[str, str] = {}
 _TEMPORARY: list[str] = []
 
-#: Environment variable naming the folder FMUs are unpacked into, one subfolder per distinct FMU file;
-#: "off" (or "0", "no", "") unpacks into temporary folders instead. Default: $XDG_CACHE_HOME/auv-cosim or
-#: ~/.cache/auv-cosim.
+#: Environment variable naming the user's cache: FMUs are unpacked into its fmus/, one subfolder per distinct
+#: FMU file, and documents that passed their schema are remembered in its validated/; "off" (or "0", "no", "")
+#: unpacks into temporary folders and remembers checks in the process only. Default: $XDG_CACHE_HOME/auv-cosim
+#: or ~/.cache/auv-cosim.
 CACHE_ENV = "AUV_COSIM_CACHE"
 
 
@@ -110,10 +111,17 @@ def cache_root() -> Path | None:
     return Path(base) / "auv-cosim"
 
 
+def cache_folder() -> Path | None:
+    """Where FMUs are unpacked for good (``None``: the cache is switched off)."""
+    root = cache_root()
+    return None if root is None else root / "fmus"
+
+
 # Documents that passed their schema: the SSP's files and the FMUs' model descriptions are checked against the
-# standards' XSDs once per distinct document. A check costs 5-10 ms (lxml parses the XSD each time), a third of
-# what a run of the paper's system spends outside its steps. Remembered by SHA-256 (with fmpy's version: its
-# copy of the XSDs) in the user's cache, <cache>/validated, or in this process when the cache is off.
+# standards' XSDs once per distinct document: fmpy parses the XSD for every check, 15-20 ms for the paper's
+# system (its SSD and SSV and three model descriptions) of the ~90 ms a run spent outside its steps.
+# Remembered by SHA-256 (with fmpy's version: its copy of the XSDs) in the user's cache, <cache>/validated, or
+# in this process when the cache is off.
 _PASSED: set[str] = set()
 
 
@@ -161,11 +169,6 @@ def read_checked_model_description(fmu: str | Path) -> Any:
         remember_passed("modelDescription.xsd", xml)
     return md
 
-
-def cache_folder() -> Path | None:
-    """Where FMUs are unpacked for good (``None``: the cache is switched off)."""
-    root = cache_root()
-    return None if root is None else root / "fmus"
 
 
 def _unpack_cached(fmu: str | Path, key: str) -> str | None:

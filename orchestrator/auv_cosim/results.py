@@ -1,8 +1,8 @@
 """Results on disk: a CSV streamed row by row in fmpy's format, and a summary JSON.
 
 The CSV has ``time`` first, then ``instance.variable`` columns, quoted names in the header, one row per
-recorded step, floats in their shortest exact form (:func:`.csv_writer.csv_lines`), booleans as 0/1 (the FMI cross-check rules),
-so ``fmpy.util.read_csv`` reads it back exactly. Each row is handed to the operating system as soon as it is
+recorded step, floats in their shortest exact form (:func:`.csv_writer.csv_lines`), booleans as 0/1 (the FMI
+cross-check rules), so ``fmpy.util.read_csv`` reads it back exactly. Each row is handed to the operating system as soon as it is
 written, so a crash or Ctrl-C leaves every completed step on disk.
 """
 from __future__ import annotations
