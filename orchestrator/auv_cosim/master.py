@@ -36,6 +36,7 @@ to that point is already on disk. Ctrl-C stops the run at the end of the current
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import gc
@@ -45,7 +46,7 @@ import os
 import signal
 import threading
 import time as _time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -320,6 +321,20 @@ class _Rows:
         if self._sink is not None:
             for values in rows_as_lists(part, self._integers):
                 self._sink(values)
+
+
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """No automatic garbage collection inside (as before after): for setting up, whose allocations (modules,
+    model descriptions, the FMUs' objects) live through the run, so the collector's passes over them while
+    they grow are wasted (the collector ran 4.4 ms in a paper run's setup, 1.2 ms with this)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def rows_as_lists(block: np.ndarray, integer_columns: Sequence[int]) -> list[list]:
@@ -635,14 +650,14 @@ class Master:
         status, error = "completed", None
         previous = self._install_interrupt()
         try:
-            self.setup()
-            if self.restore is not None:
-                self._k = self._at_step = restore_state(self, self.restore)
+            with collector_paused():
+                self.setup()
+                if self.restore is not None:
+                    self._k = self._at_step = restore_state(self, self.restore)
+                # and while stepping, all that is kept out of the collector's scans (measured: 4 % of a run)
+                gc.freeze()
+                frozen = True
             k0 = self._k
-            # everything allocated so far (modules, model descriptions, the FMUs' objects) lives through the
-            # run: keep it out of the garbage collector's scans while stepping (measured: 4 % of a run)
-            gc.freeze()
-            frozen = True
             stepping0 = _time.perf_counter()
             rows_out = self._rows = _Rows(self)
             self.row[0] = t0 + k0 * h

@@ -24,7 +24,7 @@ import numpy as np
 from . import __version__, metrics
 from .checkpoint import Checkpoint, load_checkpoint, steps_of
 from .errors import StepError
-from .master import Master, RunReport, RunSettings
+from .master import Master, RunReport, RunSettings, collector_paused
 from .results import CsvPipe, CsvStream, write_json
 from .scenario import Scenario
 from .ssp import read_ssp
@@ -83,7 +83,8 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
     csv_path, summary_path = out / "results.csv", out / "summary.json"
     workdir = Path(tempfile.mkdtemp(prefix="auvcosim_run_"))
     try:
-        wiring = prepare(scenario, workdir)
+        with collector_paused():  # what reading and checking allocate lives through the run
+            wiring = prepare(scenario, workdir)
         settings = settings_of(scenario)
         show = scenario.progress if progress is None else progress
         bar = _progress_bar(settings.n_steps, scenario.name) if show else None
@@ -94,9 +95,10 @@ def run_scenario(scenario: Scenario, output_dir: str | Path | None = None, figur
         def save(cp: Checkpoint) -> None:
             saved.append(replace(cp, extra=note).save(out / "checkpoints" / f"t_{cp.time:.10g}s.json"))
 
-        master = Master(wiring, settings, progress=bar.update_to if bar else None, on_checkpoint=save,
-                        checkpoint_at=steps_of(checkpoint_at, settings.start_time, settings.step_size,
-                                               settings.stop_time), restore=start)
+        with collector_paused():
+            master = Master(wiring, settings, progress=bar.update_to if bar else None, on_checkpoint=save,
+                            checkpoint_at=steps_of(checkpoint_at, settings.start_time, settings.step_size,
+                                                   settings.stop_time), restore=start)
         failure: StepError | None = None
         stream = _Recorder(csv_path, settings.n_steps // settings.output_every + 1, _kappa_r(wiring))
         master.recorder = stream
