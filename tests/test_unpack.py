@@ -109,20 +109,39 @@ def test_without_a_cache_an_ssd_is_checked_once_per_process(paper_ssp, tmp_path,
     assert calls == ["SystemStructureDescription.xsd", "SystemStructureParameterValues.xsd"]
 
 
-def test_a_model_description_is_checked_against_the_fmi_schema_once(probe_fmu, tmp_path, monkeypatch):
+def test_a_model_description_is_read_and_checked_once_and_each_run_gets_its_own_copy(probe_fmu, tmp_path,
+                                                                                     monkeypatch):
     import fmpy
 
     monkeypatch.setenv(fmi.CACHE_ENV, str(tmp_path / "cache"))
     monkeypatch.setattr(fmi, "_PASSED", set())
+    monkeypatch.setattr(fmi, "_DESCRIPTIONS", {})
     validated = []
     real = fmpy.read_model_description
     monkeypatch.setattr(fmpy, "read_model_description",
                         lambda path, validate=True: validated.append(validate) or real(path, validate=validate))
+    names = [v.name for v in real(str(probe_fmu)).modelVariables]
+
+    def later_process():
+        monkeypatch.setattr(fmi, "_PASSED", set())
+        monkeypatch.setattr(fmi, "_DESCRIPTIONS", {})
+
     first = fmi.read_checked_model_description(probe_fmu)
-    monkeypatch.setattr(fmi, "_PASSED", set())  # a later process
+    assert validated == [True] and [v.name for v in first.modelVariables] == names
+    first.coSimulation.canSerializeFMUstate = False  # a caller changes its copy...
+    later_process()
     again = fmi.read_checked_model_description(probe_fmu)
+    assert validated == [True]  # ...from the cache: not parsed, not checked
+    assert again is not first and again.coSimulation.canSerializeFMUstate  # ...and the next one does not see it
+    assert [(v.name, v.valueReference, v.causality) for v in again.modelVariables] == \
+        [(v.name, v.valueReference, v.causality) for v in real(str(probe_fmu)).modelVariables]
+    # a damaged cache file: the FMU is read again (the schema check is remembered apart)
+    stored = list((tmp_path / "cache" / "model-descriptions").iterdir())
+    assert len(stored) == 1
+    stored[0].write_bytes(b"not a pickle")
+    later_process()
+    assert [v.name for v in fmi.read_checked_model_description(probe_fmu).modelVariables] == names
     assert validated == [True, False]
-    assert [v.name for v in again.modelVariables] == [v.name for v in first.modelVariables]
     # a model description that breaks the schema fails every time
     broken = tmp_path / "broken.fmu"
     with zipfile.ZipFile(probe_fmu) as z, zipfile.ZipFile(broken, "w") as out:
@@ -133,3 +152,19 @@ def test_a_model_description_is_checked_against_the_fmi_schema_once(probe_fmu, t
         with pytest.raises(Exception, match="guid"):
             fmi.read_checked_model_description(broken)
     assert validated == [True, False, True, True]
+
+
+def test_without_a_cache_a_model_description_is_read_once_per_process(probe_fmu, monkeypatch):
+    import fmpy
+
+    monkeypatch.setenv(fmi.CACHE_ENV, "off")
+    monkeypatch.setattr(fmi, "_PASSED", set())
+    monkeypatch.setattr(fmi, "_DESCRIPTIONS", {})
+    calls = []
+    real = fmpy.read_model_description
+    monkeypatch.setattr(fmpy, "read_model_description",
+                        lambda path, validate=True: calls.append(validate) or real(path, validate=validate))
+    first = fmi.read_checked_model_description(probe_fmu)
+    second = fmi.read_checked_model_description(probe_fmu)
+    assert calls == [True] and second is not first
+    assert [v.name for v in second.modelVariables] == [v.name for v in first.modelVariables]

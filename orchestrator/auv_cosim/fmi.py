@@ -4,7 +4,9 @@ from __future__ import annotations
 import atexit
 import hashlib
 import os
+import pickle
 import shutil
+import sys
 import tempfile
 import zipfile
 from collections.abc import Callable
@@ -71,8 +73,9 @@ _UNPACKED: dict[str, str] = {}
 _TEMPORARY: list[str] = []
 
 #: Environment variable naming the user's cache: FMUs are unpacked into its fmus/, one subfolder per distinct
-#: FMU file, and documents that passed their schema are remembered in its validated/; "off" (or "0", "no", "")
-#: unpacks into temporary folders and remembers checks in the process only. Default: $XDG_CACHE_HOME/auv-cosim
+#: FMU file, documents that passed their schema are remembered in its validated/, and what fmpy read of each
+#: model description is kept in its model-descriptions/; "off" (or "0", "no", "") unpacks into temporary
+#: folders and keeps the rest in the process only. Default: $XDG_CACHE_HOME/auv-cosim
 #: or ~/.cache/auv-cosim.
 CACHE_ENV = "AUV_COSIM_CACHE"
 
@@ -153,9 +156,19 @@ def remember_passed(schema: str, document: bytes) -> None:
             pass  # a read-only cache: checked again in the next process
 
 
+#: Model descriptions read in this process, pickled, by :func:`_description_key` (with the cache off).
+_DESCRIPTIONS: dict[str, bytes] = {}
+
+
 def read_checked_model_description(fmu: str | Path) -> Any:
-    """fmpy's ``read_model_description`` of ``fmu``, its check against the FMI schema done once per distinct
-    modelDescription.xml (:func:`passed_before`); raises what fmpy raises for a broken FMU."""
+    """fmpy's ``read_model_description`` of ``fmu``, read once per distinct modelDescription.xml; raises what
+    fmpy raises for a broken FMU.
+
+    What fmpy read is kept pickled in the user's cache (``<cache>/model-descriptions``, by SHA-256 of the
+    XML with fmpy's and Python's versions; in the process with the cache off), and each call returns a new
+    copy of it. Unpickling takes half of fmpy's parse, and a run whose model descriptions are all cached never
+    imports lxml (6.6 ms) nor checks a schema (:func:`passed_before`): 10 ms of a paper run. The cache holds
+    what the FMU cache beside it holds, the FMUs' own files, so it is trusted as far as they are."""
     from fmpy import read_model_description
 
     try:
@@ -163,12 +176,49 @@ def read_checked_model_description(fmu: str | Path) -> Any:
             xml = z.read("modelDescription.xml")
     except (OSError, KeyError, zipfile.BadZipFile):
         return read_model_description(str(fmu))  # not an FMU archive: fmpy says what is wrong
+    key = _description_key(xml)
+    root = cache_root()
+    stored = root / "model-descriptions" / f"{key}.pickle" if root is not None else None
+    data = _DESCRIPTIONS.get(key)
+    if data is None and stored is not None:
+        try:
+            data = stored.read_bytes()
+        except OSError:
+            data = None
+    if data is not None:
+        try:
+            return pickle.loads(data)
+        except Exception:  # noqa: BLE001 - a damaged or foreign file: read the FMU again
+            pass
     known = passed_before("modelDescription.xsd", xml)
     md = read_model_description(str(fmu), validate=not known)
     if not known:
         remember_passed("modelDescription.xsd", xml)
+    data = pickle.dumps(md, protocol=pickle.HIGHEST_PROTOCOL)
+    if stored is None:
+        _DESCRIPTIONS[key] = data
+    else:
+        _write_whole(stored, data)
     return md
 
+
+def _description_key(xml: bytes) -> str:
+    import fmpy
+
+    versions = f"fmpy {fmpy.__version__}, Python {sys.version_info[:3]}".encode()
+    return hashlib.sha256(versions + b"\0" + xml).hexdigest()
+
+
+def _write_whole(path: Path, data: bytes) -> None:
+    """Write ``data`` beside ``path`` and rename it there: readers see the whole file or none."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, partial = tempfile.mkstemp(prefix=f".{path.name[:12]}-", dir=path.parent)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(partial, path)
+    except OSError:
+        pass  # a read-only cache: read again next time
 
 
 def _unpack_cached(fmu: str | Path, key: str) -> str | None:
