@@ -47,13 +47,20 @@ def _columns(result: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
 
 def distance_to_centre(result: np.ndarray) -> np.ndarray:
     """``|eta[1:3] - eta_d[1:3]|`` at every row, m."""
-    return np.linalg.norm(_columns(result, _POS) - _columns(result, _POS_D), axis=1)
+    return _distance(_columns(result, _POS), _columns(result, _POS_D))
 
 
 def attitude_error(result: np.ndarray) -> np.ndarray:
     """Wrapped roll, pitch and yaw errors ``eta[4:6] - eta_d[4:6]`` at every row, rad (rows x 3)."""
-    e = _columns(result, _ATT) - _columns(result, _ATT_D)
-    return np.remainder(e + math.pi, 2.0 * math.pi) - math.pi
+    return _wrapped(_columns(result, _ATT), _columns(result, _ATT_D))
+
+
+def _distance(pos: np.ndarray, pos_d: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(pos - pos_d, axis=1)
+
+
+def _wrapped(att: np.ndarray, att_d: np.ndarray) -> np.ndarray:
+    return np.remainder(att - att_d + math.pi, 2.0 * math.pi) - math.pi
 
 
 def entry_index(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> int | None:
@@ -153,6 +160,7 @@ def summarize(result: np.ndarray, kappa_r: float, tolerance: float = 0.01) -> di
 
 #: Every recorded column the metrics read.
 REQUIRED_COLUMNS: tuple[str, ...] = _POS + _POS_D + _ATT + _ATT_D + _TAU + _NU
+_MATRIX_COLUMNS = ("time", *REQUIRED_COLUMNS)  # StreamingSummary.update_matrix's column order
 
 
 class StreamingSummary:
@@ -177,12 +185,19 @@ class StreamingSummary:
         self.max_tau = np.zeros(6)
 
     def update(self, chunk: np.ndarray) -> None:
+        """The rows of a structured array with ``time`` and :data:`REQUIRED_COLUMNS`, oldest first."""
         if len(chunk) == 0:
             return
-        t = chunk["time"]
-        tau = _columns(chunk, _TAU)
-        d = distance_to_centre(chunk)
-        att = np.max(np.abs(attitude_error(chunk)), axis=1)
+        self.update_matrix(np.column_stack([chunk[c] for c in _MATRIX_COLUMNS]))
+
+    def update_matrix(self, rows: np.ndarray) -> None:
+        """The same rows as a 2-D float array: ``time``, then :data:`REQUIRED_COLUMNS` in that order (what
+        :class:`RowFeed` gathers from the recorded blocks: no structured views, no per-field copies)."""
+        if len(rows) == 0:
+            return
+        t, tau = rows[:, 0], rows[:, 13:19]
+        d = _distance(rows[:, 1:4], rows[:, 4:7])
+        att = np.max(np.abs(_wrapped(rows[:, 7:10], rows[:, 10:13])), axis=1)
         if self.t_first is None:
             self.t_first = float(t[0])
             dt = np.concatenate([[0.0], np.diff(t)])
@@ -193,7 +208,7 @@ class StreamingSummary:
         power = np.sum(tau**2, axis=1) * dt
         variation = np.sum(np.abs(dtau), axis=1)
         self.energy += float(np.sum(power))
-        self.work += float(np.sum(np.abs(np.sum(tau * _columns(chunk, _NU), axis=1)) * dt))
+        self.work += float(np.sum(np.abs(np.sum(tau * rows[:, 19:25], axis=1)) * dt))
         self.tv += float(np.sum(variation))
         self.max_tau = np.maximum(self.max_tau, np.max(np.abs(tau), axis=0))
         if self.t_enter_strict is None:
@@ -219,7 +234,7 @@ class StreamingSummary:
             self.energy_after += float(np.sum(power[start:]))
             self.tv_after += float(np.sum(variation[start:]))
         self.t_last = float(t[-1])
-        self.prev_tau = tau[-1:]
+        self.prev_tau = tau[-1:].copy()  # not a view that would keep the whole block
         self.final_d = float(d[-1])
 
     def result(self) -> dict[str, Any]:
@@ -256,15 +271,12 @@ class RowFeed:
         missing = [c for c in REQUIRED_COLUMNS if c not in names]
         if missing:
             raise KeyError(f"no columns {missing}")
-        wanted = ["time", *REQUIRED_COLUMNS]
-        self._where = np.array([names.index(c) for c in wanted], dtype=np.intp)
-        self._dtype = np.dtype([(c, np.float64) for c in wanted])
+        self._where = np.array([names.index(c) for c in _MATRIX_COLUMNS], dtype=np.intp)
         self.summary = StreamingSummary(kappa_r, tolerance)
 
     def add(self, block: np.ndarray) -> None:
         """Rows, oldest first (copied: the block may be reused afterwards)."""
-        part = np.ascontiguousarray(block[:, self._where])
-        self.summary.update(part.view(self._dtype)[:, 0])
+        self.summary.update_matrix(block[:, self._where])
 
     def result(self) -> dict[str, Any]:
         """The metrics of every row added so far."""
