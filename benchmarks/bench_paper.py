@@ -14,7 +14,8 @@ only the run, not the interpreter's start. The best of ``--repeat`` runs is repo
 A second table compares the stepping alone: the plain loop (after a 0.01 s warm-up run, so that its generated
 code is compiled and cached) against auv-cosim's ``RunReport.stepping_time`` (the master's loop from the first
 recorded row to the last, with the CSV pipe and the metrics fed as in a normal run), leaving out what happens
-once per run (reading the SSP, unpacking and instantiating the FMUs, the summary).
+once per run (reading the SSP, unpacking and instantiating the FMUs, the summary). A last line gives what each
+spends outside its steps, and how much auv-cosim could spend there at 1.2x of the plain loop.
 """
 from __future__ import annotations
 
@@ -92,6 +93,12 @@ def main(argv: list[str] | None = None) -> None:
                     [["plain loop", f"{plain:.3f}", f"{plain / n * 1e6:.1f}", f"{args.stop_time / plain:.0f}x", "1.00"],
                      ["auv-cosim", f"{cosim:.3f}", f"{cosim / n * 1e6:.1f}", f"{args.stop_time / cosim:.0f}x",
                       f"{cosim / plain:.2f}"]]))
+        # what each spends outside its steps: the best wall time minus the best stepping time
+        once_plain, once_cosim = walls["plain loop"] - plain, walls["auv-cosim"] - cosim
+        allowed = 1.2 * walls["plain loop"] - cosim
+        print(f"\nonce per run (best wall - best stepping): plain loop {once_plain * 1e3:.0f} ms, auv-cosim "
+              f"{once_cosim * 1e3:.0f} ms; at 1.2x of the plain loop's wall, auv-cosim could spend "
+              f"{allowed * 1e3:.0f} ms outside its steps")
 
 
 if __name__ == "__main__":
