@@ -65,33 +65,53 @@ def _count_validations(monkeypatch):
     return calls
 
 
-def _with_ssd(source: Path, target: Path, edit) -> Path:
+def _rewritten(source: Path, target: Path, member: str, edit) -> Path:
+    """A copy of the zip ``source`` with ``edit(bytes)`` applied to ``member``."""
     with zipfile.ZipFile(source) as z, zipfile.ZipFile(target, "w") as out:
         for name in z.namelist():
             data = z.read(name)
-            out.writestr(name, edit(data) if name == "SystemStructure.ssd" else data)
+            out.writestr(name, edit(data) if name == member else data)
     return target
+
+
+def _later_process(monkeypatch):
+    """As if in a new process: nothing checked or read yet (the user's cache stays)."""
+    monkeypatch.setattr(fmi, "_PASSED", set())
+    monkeypatch.setattr(fmi, "_DESCRIPTIONS", {})
+
+
+def _count_reads(monkeypatch) -> list[bool]:
+    """The ``validate`` argument of every call of fmpy's read_model_description from now on."""
+    import fmpy
+
+    calls = []
+    real = fmpy.read_model_description
+    monkeypatch.setattr(fmpy, "read_model_description",
+                        lambda path, validate=True: calls.append(validate) or real(path, validate=validate))
+    return calls
 
 
 def test_an_ssd_that_passed_its_schema_is_not_checked_again(paper_ssp, tmp_path, monkeypatch):
     from auv_cosim import ssp
 
     monkeypatch.setenv(fmi.CACHE_ENV, str(tmp_path / "cache"))
-    monkeypatch.setattr(fmi, "_PASSED", set())
+    _later_process(monkeypatch)
     calls = _count_validations(monkeypatch)
     checked = ["SystemStructureDescription.xsd", "SystemStructureParameterValues.xsd"]  # the SSD, its .ssv
     ssp.read_ssp(paper_ssp, extract_to=tmp_path / "a")
     assert calls == checked
-    monkeypatch.setattr(fmi, "_PASSED", set())  # a later process: the cache remembers
+    _later_process(monkeypatch)  # the cache remembers
     ssp.read_ssp(paper_ssp, extract_to=tmp_path / "b")
     assert calls == checked
     # another document is checked, and one that fails its schema fails every time
-    renamed = _with_ssd(paper_ssp, tmp_path / "renamed.ssp", lambda d: d.replace(b'name="AUVRegionTracking"',
-                                                                                   b'name="Renamed"', 1))
+    ssd = "SystemStructure.ssd"
+    renamed = _rewritten(paper_ssp, tmp_path / "renamed.ssp", ssd,
+                         lambda d: d.replace(b'name="AUVRegionTracking"', b'name="Renamed"', 1))
     ssp.read_ssp(renamed, extract_to=tmp_path / "c")
     assert calls == [*checked, checked[0]]
-    broken = _with_ssd(paper_ssp, tmp_path / "broken.ssp", lambda d: d.replace(b"<ssd:Elements>", b"<ssd:Elementz>", 1)
-                       .replace(b"</ssd:Elements>", b"</ssd:Elementz>", 1))
+    broken = _rewritten(paper_ssp, tmp_path / "broken.ssp", ssd,
+                        lambda d: d.replace(b"<ssd:Elements>", b"<ssd:Elementz>", 1)
+                        .replace(b"</ssd:Elements>", b"</ssd:Elementz>", 1))
     for _ in range(2):
         with pytest.raises(ssp.SystemFileError, match="Elementz"):
             ssp.read_ssp(broken, extract_to=tmp_path / "d")
@@ -102,7 +122,7 @@ def test_without_a_cache_an_ssd_is_checked_once_per_process(paper_ssp, tmp_path,
     from auv_cosim import ssp
 
     monkeypatch.setenv(fmi.CACHE_ENV, "off")
-    monkeypatch.setattr(fmi, "_PASSED", set())
+    _later_process(monkeypatch)
     calls = _count_validations(monkeypatch)
     for folder in ("a", "b"):
         ssp.read_ssp(paper_ssp, extract_to=tmp_path / folder)
@@ -111,43 +131,33 @@ def test_without_a_cache_an_ssd_is_checked_once_per_process(paper_ssp, tmp_path,
 
 def test_a_model_description_is_read_and_checked_once_and_each_run_gets_its_own_copy(probe_fmu, tmp_path,
                                                                                      monkeypatch):
-    import fmpy
+    from fmpy import read_model_description
 
     monkeypatch.setenv(fmi.CACHE_ENV, str(tmp_path / "cache"))
-    monkeypatch.setattr(fmi, "_PASSED", set())
-    monkeypatch.setattr(fmi, "_DESCRIPTIONS", {})
-    validated = []
-    real = fmpy.read_model_description
-    monkeypatch.setattr(fmpy, "read_model_description",
-                        lambda path, validate=True: validated.append(validate) or real(path, validate=validate))
-    names = [v.name for v in real(str(probe_fmu)).modelVariables]
-
-    def later_process():
-        monkeypatch.setattr(fmi, "_PASSED", set())
-        monkeypatch.setattr(fmi, "_DESCRIPTIONS", {})
+    _later_process(monkeypatch)
+    md = read_model_description(str(probe_fmu))
+    names = [v.name for v in md.modelVariables]
+    validated = _count_reads(monkeypatch)
 
     first = fmi.read_checked_model_description(probe_fmu)
     assert validated == [True] and [v.name for v in first.modelVariables] == names
     first.coSimulation.canSerializeFMUstate = False  # a caller changes its copy...
-    later_process()
+    _later_process(monkeypatch)
     again = fmi.read_checked_model_description(probe_fmu)
     assert validated == [True]  # ...from the cache: not parsed, not checked
     assert again is not first and again.coSimulation.canSerializeFMUstate  # ...and the next one does not see it
     assert [(v.name, v.valueReference, v.causality) for v in again.modelVariables] == \
-        [(v.name, v.valueReference, v.causality) for v in real(str(probe_fmu)).modelVariables]
+        [(v.name, v.valueReference, v.causality) for v in md.modelVariables]
     # a damaged cache file: the FMU is read again (the schema check is remembered apart)
     stored = list((tmp_path / "cache" / "model-descriptions").iterdir())
     assert len(stored) == 1
     stored[0].write_bytes(b"not a pickle")
-    later_process()
+    _later_process(monkeypatch)
     assert [v.name for v in fmi.read_checked_model_description(probe_fmu).modelVariables] == names
     assert validated == [True, False]
     # a model description that breaks the schema fails every time
-    broken = tmp_path / "broken.fmu"
-    with zipfile.ZipFile(probe_fmu) as z, zipfile.ZipFile(broken, "w") as out:
-        for name in z.namelist():
-            data = z.read(name)
-            out.writestr(name, data.replace(b' guid="', b' guide="', 1) if name == "modelDescription.xml" else data)
+    broken = _rewritten(probe_fmu, tmp_path / "broken.fmu", "modelDescription.xml",
+                        lambda d: d.replace(b' guid="', b' guide="', 1))
     for _ in range(2):
         with pytest.raises(Exception, match="guid"):
             fmi.read_checked_model_description(broken)
@@ -155,15 +165,9 @@ def test_a_model_description_is_read_and_checked_once_and_each_run_gets_its_own_
 
 
 def test_without_a_cache_a_model_description_is_read_once_per_process(probe_fmu, monkeypatch):
-    import fmpy
-
     monkeypatch.setenv(fmi.CACHE_ENV, "off")
-    monkeypatch.setattr(fmi, "_PASSED", set())
-    monkeypatch.setattr(fmi, "_DESCRIPTIONS", {})
-    calls = []
-    real = fmpy.read_model_description
-    monkeypatch.setattr(fmpy, "read_model_description",
-                        lambda path, validate=True: calls.append(validate) or real(path, validate=validate))
+    _later_process(monkeypatch)
+    calls = _count_reads(monkeypatch)
     first = fmi.read_checked_model_description(probe_fmu)
     second = fmi.read_checked_model_description(probe_fmu)
     assert calls == [True] and second is not first

@@ -128,15 +128,17 @@ def cache_folder() -> Path | None:
 _PASSED: set[str] = set()
 
 
-def _passed_key(schema: str, document: bytes) -> str:
+def _document_key(kind: str, document: bytes) -> str:
+    """SHA-256 of what the cache keeps for ``document``: what it is, fmpy's and Python's versions, the bytes."""
     import fmpy
 
-    return hashlib.sha256(b"\0".join([schema.encode(), fmpy.__version__.encode(), document])).hexdigest()
+    versions = f"{kind}, fmpy {fmpy.__version__}, Python {sys.version_info[:3]}".encode()
+    return hashlib.sha256(versions + b"\0" + document).hexdigest()
 
 
 def passed_before(schema: str, document: bytes) -> bool:
     """Whether ``document`` passed the XSD named ``schema`` before (see :func:`remember_passed`)."""
-    key = _passed_key(schema, document)
+    key = _document_key(schema, document)
     if key in _PASSED:
         return True
     root = cache_root()
@@ -145,18 +147,14 @@ def passed_before(schema: str, document: bytes) -> bool:
 
 def remember_passed(schema: str, document: bytes) -> None:
     """Record that ``document`` passed the XSD named ``schema``."""
-    key = _passed_key(schema, document)
+    key = _document_key(schema, document)
     _PASSED.add(key)
     root = cache_root()
     if root is not None:
-        try:
-            (root / "validated").mkdir(parents=True, exist_ok=True)
-            (root / "validated" / key).touch()
-        except OSError:
-            pass  # a read-only cache: checked again in the next process
+        _write_whole(root / "validated" / key, b"")
 
 
-#: Model descriptions read in this process, pickled, by :func:`_description_key` (with the cache off).
+#: Model descriptions read in this process, pickled, by :func:`_document_key` (with the cache off).
 _DESCRIPTIONS: dict[str, bytes] = {}
 
 
@@ -176,7 +174,7 @@ def read_checked_model_description(fmu: str | Path) -> Any:
             xml = z.read("modelDescription.xml")
     except (OSError, KeyError, zipfile.BadZipFile):
         return read_model_description(str(fmu))  # not an FMU archive: fmpy says what is wrong
-    key = _description_key(xml)
+    key = _document_key("model description", xml)
     root = cache_root()
     stored = root / "model-descriptions" / f"{key}.pickle" if root is not None else None
     data = _DESCRIPTIONS.get(key)
@@ -202,13 +200,6 @@ def read_checked_model_description(fmu: str | Path) -> Any:
     return md
 
 
-def _description_key(xml: bytes) -> str:
-    import fmpy
-
-    versions = f"fmpy {fmpy.__version__}, Python {sys.version_info[:3]}".encode()
-    return hashlib.sha256(versions + b"\0" + xml).hexdigest()
-
-
 def _write_whole(path: Path, data: bytes) -> None:
     """Write ``data`` beside ``path`` and rename it there: readers see the whole file or none."""
     try:
@@ -218,7 +209,7 @@ def _write_whole(path: Path, data: bytes) -> None:
             f.write(data)
         os.replace(partial, path)
     except OSError:
-        pass  # a read-only cache: read again next time
+        pass  # a read-only cache: worked out again next time
 
 
 def _unpack_cached(fmu: str | Path, key: str) -> str | None:
