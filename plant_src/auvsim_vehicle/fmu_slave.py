@@ -5,6 +5,7 @@ communication step, and writes its outputs. Inputs are held over the step.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from pythonfmu.default_experiment import DefaultExperiment
@@ -102,7 +103,7 @@ class AUVPlant(Slave):
             raise ConfigError(problems, source=self.instance_name)
         self.model = VehicleModel(params)
         self.x = [*map(float, self.eta0), *map(float, self.nu0)]
-        self._refresh(self.model.saturate(self.tau, self.limit_tau, self.tau_limit_scale))
+        self._refresh(self.model.saturate(self.tau, self.limit_tau, self.tau_limit_scale), self.v_current)
 
     def step(self, current_time: float, step_size: float) -> None:
         # the inputs as lists (a ctypes view costs 0.1 us per element read; a slice copies them at once);
@@ -114,14 +115,13 @@ class AUVPlant(Slave):
         self.x = self.model.rk4_step(self.x, applied, v_current, step_size, self.n_substeps)
         self._refresh(applied, v_current)
 
-    def _refresh(self, applied: list[float], v_current: Any = None) -> None:
+    def _refresh(self, applied: list[float], v_current: Sequence[float]) -> None:
         x = self.x  # eta and nu
-        v = self.v_current if v_current is None else v_current
-        self._pack_outputs(*x, *self.model.relative_velocity(x, v), *applied)
+        self._pack_outputs(*x, *self.model.relative_velocity(x, v_current), *applied)
 
     def internal_state(self) -> dict[str, Any]:
         return {"x": list(self.x), "tau_applied": list(self.tau_applied)}
 
     def restore_internal_state(self, state: dict[str, Any]) -> None:
         self.x = [float(v) for v in state["x"]]
-        self._refresh([float(v) for v in state["tau_applied"]])
+        self._refresh([float(v) for v in state["tau_applied"]], self.v_current)
