@@ -1,6 +1,7 @@
 """AUVPlant and OceanCurrent FMUs, built fresh from the sources and driven through fmpy's FMU2Slave."""
 from __future__ import annotations
 
+import ast
 import json
 import math
 
@@ -330,3 +331,25 @@ def test_an_fmu_runs_after_the_first_copy_was_deleted(built_fmu):
     then loads its own copy instead of running code whose files are gone."""
     out = run_isolated(f"reload_after_the_first_copy_is_deleted({str(built_fmu('AUVPlant'))!r})")
     assert out == "stepped, from the second copy"
+
+
+def test_an_fmu_refuses_a_package_copy_that_differs_from_its_own(built_fmu):
+    """pythonfmu FMUs share one interpreter: a second FMU whose package differs from the one already loaded
+    (here an unpacked copy edited after unpacking) fails to instantiate and names the package."""
+    out = ast.literal_eval(run_isolated(f"load_after_an_edited_copy({str(built_fmu('AUVPlant'))!r})"))
+    assert out["edited"] == "instantiated"
+    assert "package 'auvsim_vehicle' is already loaded in this process from" in out["unedited"], out
+    assert "differs from the copy this FMU was built with" in out["unedited"], out
+    assert "instantiated" not in out["unedited"].split(), out
+
+
+def test_identical_copies_are_compared_once_each_and_pythonfmus_builder_is_not_imported(built_fmu):
+    """The second and third copies find the first copy's packages identical (each loaded folder hashed once
+    and remembered); loading an FMU leaves pythonfmu's builder (argparse, xml.dom) unimported, while
+    ``pythonfmu.FmuBuilder`` still resolves."""
+    out = ast.literal_eval(run_isolated(f"load_three_copies({str(built_fmu('AUVPlant'))!r})"))
+    assert out == {
+        "results": ["instantiated"] * 3,
+        "verified": [("auvsim_fmi", "resources/auvsim_fmi"), ("auvsim_vehicle", "resources/auvsim_vehicle")],
+        "builder imported": False, "pythonfmu from the FMU": True, "FmuBuilder": "pythonfmu.builder",
+    }

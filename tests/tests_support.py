@@ -86,3 +86,49 @@ def reload_after_the_first_copy_is_deleted(path: Path) -> str:
     second.freeInstance()
     origin = sys.modules["auvsim_vehicle"].__file__
     return "stepped, from the second copy" if origin.startswith(str(folder)) else f"stepped, from {origin}"
+
+
+def _instantiate_copy(path: Path, folder: str, name: str) -> list[str]:
+    """Instantiate the FMU unpacked in ``folder``; return what it logged, with ``"instantiated"`` last if it
+    was (the instance is freed again)."""
+    from auv_cosim.fmi import make_callbacks
+
+    md = read_model_description(str(path))
+    messages: list[str] = []
+    callbacks = make_callbacks(name, lambda inst, status, cat, msg: messages.append(msg))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName=name)
+    try:
+        fmu.instantiate(callbacks=callbacks, loggingOn=True)
+    except Exception:
+        return messages
+    fmu.freeInstance()
+    return [*messages, "instantiated"]
+
+
+def load_after_an_edited_copy(path: Path) -> str:
+    """Load the FMU from a folder whose auvsim_vehicle was edited, then an unedited copy in the same process;
+    return what happened to each (the second must refuse to mix the two)."""
+    first = extract(str(path))
+    with open(Path(first) / "resources" / "auvsim_vehicle" / "dynamics.py", "a", encoding="utf-8") as f:
+        f.write("\n# edited after unpacking\n")
+    one = _instantiate_copy(path, first, "edited")
+    two = _instantiate_copy(path, extract(str(path)), "unedited")
+    return repr({"edited": one[-1], "unedited": " ".join(two)})
+
+
+def load_three_copies(path: Path) -> str:
+    """Load three unpacked copies of the FMU in one process; return what the second and third compared and
+    whether pythonfmu's builder was imported."""
+    import sys
+
+    folders = [str(extract(str(path))) for _ in range(3)]
+    results = [_instantiate_copy(path, folder, f"copy{i}")[-1] for i, folder in enumerate(folders)]
+    entry = sys.modules[read_model_description(str(path)).coSimulation.modelIdentifier]
+    verified = sorted((name, str(Path(folder).relative_to(folders[0])) if folder.startswith(folders[0])
+                       else folder) for name, folder in entry._VERIFIED)
+    import pythonfmu
+
+    return repr({"results": results, "verified": verified, "builder imported": "pythonfmu.builder" in sys.modules,
+                 "pythonfmu from the FMU": pythonfmu.__file__.startswith(folders[0]),
+                 "FmuBuilder": pythonfmu.FmuBuilder.__module__})

@@ -4,10 +4,12 @@
 
 * ``resources/<Model>.py``: a generated entry module that pythonfmu imports by name. Before importing the
   slave it checks that any of our packages already loaded in the process (by another FMU, or by the host)
-  are byte-identical to this FMU's copy: pythonfmu FMUs share one interpreter, so the first import of a
-  package name wins, and a silent mix of versions would be worse than a clear error.
+  are byte-identical to the copy this FMU was built with (:func:`bundle_digest`, recorded at build time):
+  pythonfmu FMUs share one interpreter, so the first import of a package name wins, and a silent mix of
+  versions would be worse than a clear error, which the FMU logs as it fails to instantiate.
 * ``resources/<package>/``: the core packages the slave needs (``.py`` and data files only).
 * ``resources/pythonfmu/`` and ``binaries/``: pythonfmu's runtime, as ``pythonfmu build`` lays it out, except
+  that the package's ``__init__`` imports its builder only when asked (:func:`runtime_pythonfmu_init`), and
   that on linux64 pythonfmu's library moves to ``binaries/linux64/<Model>_pythonfmu.so`` and
   ``binaries/linux64/<Model>.so`` is our loader (``native/fmi2_python_loader.c``, compiled here with gcc). The
   loader lets the FMU run in hosts with no Python in them: it uses the host's Python when there is one, and
@@ -28,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
+import inspect
 import json
 import os
 import re
@@ -140,11 +143,30 @@ FMUS: dict[str, FmuSpec] = {
     ),
 }
 
+
+def bundle_digest(folder, suffixes=BUNDLED_SUFFIXES):
+    """SHA-256 of a package folder's bundled files (names and bytes, ``__pycache__`` left out).
+
+    The build records it for every package an FMU bundles, and the FMU's entry module, which carries this
+    function's own source, computes it for a copy of the package that another FMU or the host loaded before."""
+    h = hashlib.sha256()
+    for root, dirs, files in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+        for name in sorted(files):
+            if name.endswith(suffixes):
+                path = os.path.join(root, name)
+                h.update(os.path.relpath(path, folder).replace(os.sep, "/").encode() + b"\0")
+                with open(path, "rb") as f:
+                    h.update(f.read())
+    return h.hexdigest()
+
+
 _ENTRY_TEMPLATE = '''\
 """Entry module of the {model} FMU, written by `auv-cosim build`; pythonfmu imports it by name.
 
 pythonfmu FMUs in one process share one Python interpreter, so a package imported by an earlier FMU (or by
-the host) is reused here. This module checks that any such package is byte-identical to this FMU's own copy.
+the host) is reused here. This module checks that any such package is byte-identical to the copy this FMU was
+built with.
 """
 import hashlib
 import os
@@ -160,33 +182,24 @@ globals().setdefault("_GLOBALS_REFS", []).append(globals())
 # __file__ keeps naming the folder of the first instantiation, which may have been deleted since.
 _HERE = sys.path[0] if os.path.isfile(os.path.join(sys.path[0], "{model}.py")) else os.path.dirname(
     os.path.abspath(__file__))
-_PACKAGES = {packages!r}
-_SUFFIXES = {suffixes!r}
+#: the bundled packages and the digest of each, as built (bundle_digest)
+_PACKAGES = {digests!r}
+BUNDLED_SUFFIXES = {suffixes!r}
 
 
-def _digest(folder):
-    h = hashlib.sha256()
-    for root, dirs, files in os.walk(folder):
-        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-        for name in sorted(files):
-            if name.endswith(_SUFFIXES):
-                path = os.path.join(root, name)
-                h.update(os.path.relpath(path, folder).replace(os.sep, "/").encode() + b"\\0")
-                with open(path, "rb") as f:
-                    h.update(f.read())
-    return h.hexdigest()
+{digest_function}
 
-
-def _check_loaded_packages(here):
+def _check_loaded_packages(here, verified):
     # ``here`` is passed in: when pythonfmu executes this module again, its top-level names land in a separate
-    # locals mapping, and a function would still see the first execution's globals.
-    for name in _PACKAGES:
+    # locals mapping, and a function would still see the first execution's globals. ``verified`` holds the
+    # (package, folder) pairs already found identical in this process: the import and pythonfmu's execution
+    # of this module both check, and so does every further instance.
+    for name, built in _PACKAGES.items():
         module = sys.modules.get(name)
         if module is None or getattr(module, "__file__", None) is None:
             continue
         loaded = os.path.dirname(os.path.abspath(module.__file__))
-        mine = os.path.join(here, name)
-        if os.path.normcase(loaded) == os.path.normcase(mine):
+        if os.path.normcase(loaded) == os.path.normcase(os.path.join(here, name)):
             continue
         if not os.path.isdir(loaded):
             # The folder it was loaded from is gone (a host removed what it had unpacked, as
@@ -194,12 +207,16 @@ def _check_loaded_packages(here):
             for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
                 del sys.modules[key]
             continue
-        if _digest(loaded) != _digest(mine):
+        if (name, loaded) in verified:
+            continue
+        if bundle_digest(loaded) != built:
             raise ImportError(
-                "{model} FMU: package %r is already loaded in this process from %s, and it differs from this "
-                "FMU's copy in %s. pythonfmu FMUs share one interpreter: load FMUs built from the same sources, "
-                "or run this FMU in its own process." % (name, loaded, mine)
+                "{model} FMU: package %r is already loaded in this process from %s, and it differs from the "
+                "copy this FMU was built with (in %s). pythonfmu FMUs share one interpreter: load FMUs built "
+                "from the same sources, or run this FMU in its own process."
+                % (name, loaded, os.path.join(here, name))
             )
+        verified.add((name, loaded))
 
 
 def _check_imports():
@@ -218,23 +235,49 @@ def _check_imports():
             ) from exc
 
 
-_check_loaded_packages(_HERE)
-_check_imports()
+def _refusing(slave, message):
+    # a subclass of the slave whose construction raises ``message``: see below
+    def __init__(self, **kwargs):
+        _KEEP.append(type(self))  # pythonfmu releases the class once more when its construction fails
+        raise ImportError(message)
 
-from {module} import {cls}  # noqa: E402
+    return type("_Refused", (slave,), {{"__init__": __init__}})
 
-# pythonfmu takes the class from this module's globals; when it executes this module again (see above), the
-# import lands in a separate locals mapping, so bind the class it just imported where pythonfmu looks.
-globals()["{cls}"] = {cls}
+
+_KEEP = globals().setdefault("_KEEP", [])
+try:
+    _check_loaded_packages(_HERE, globals().setdefault("_VERIFIED", set()))
+    _check_imports()
+except ImportError as _exc:
+    if globals() is locals():  # the import itself: pythonfmu reports why it failed
+        raise
+    # pythonfmu executes this module again for every further instance, and drops an exception raised there
+    # (it then reports "module has no attribute ''"): hand it a class whose construction raises instead, which
+    # it reports with the message. (It takes the class deepest below Fmi2Slave, then looks its name up in the
+    # module's globals.)
+    from {module} import {cls}  # noqa: E402  (loaded already, by the import)
+
+    _Refused = _refusing({cls}, str(_exc))
+    globals()["_Refused"] = _Refused
+else:
+    from {module} import {cls}  # noqa: E402
+
+    # pythonfmu takes the class from this module's globals; when it executes this module again (see above),
+    # the import lands in a separate locals mapping, so bind the class it just imported where pythonfmu looks.
+    globals()["{cls}"] = {cls}
 '''
 
 
-def entry_module_text(spec: FmuSpec, python: BuildPython | None = None) -> str:
+def entry_module_text(spec: FmuSpec, digests: dict[str, str], python: BuildPython | None = None) -> str:
+    """The entry module of ``spec``'s FMU; ``digests`` maps each bundled package to its
+    :func:`bundle_digest`."""
+    if list(digests) != list(spec.packages):
+        raise BuildError(f"{spec.model}: digests for {list(digests)}, expected one for each of {list(spec.packages)}")
     module, cls = spec.slave.split(":")
     python = python or BuildPython.current()
     return _ENTRY_TEMPLATE.format(
-        model=spec.model, packages=spec.packages, suffixes=BUNDLED_SUFFIXES, module=module, cls=cls,
-        imports=RUNTIME_IMPORTS, python_version=python.version,
+        model=spec.model, digests=digests, suffixes=BUNDLED_SUFFIXES, module=module, cls=cls,
+        imports=RUNTIME_IMPORTS, python_version=python.version, digest_function=inspect.getsource(bundle_digest),
     )
 
 
@@ -284,8 +327,6 @@ def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> 
         tmp = Path(tmp)
         src = tmp / "src"
         src.mkdir()
-        entry = src / f"{model}.py"
-        entry.write_text(entry_module_text(spec), encoding="utf-8")
         project = []
         for name in spec.packages:
             target = src / name
@@ -294,6 +335,9 @@ def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> 
                 out.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(path, out)
             project.append(target)
+        entry = src / f"{model}.py"
+        digests = {name: bundle_digest(folder) for name, folder in zip(spec.packages, project)}
+        entry.write_text(entry_module_text(spec, digests), encoding="utf-8")
         raw_dir = tmp / "raw"
         sys.modules.pop(model, None)
         try:
@@ -312,8 +356,11 @@ def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> 
                 sys.path.remove(str(src))
         final = dest / f"{model}.fmu"
         python = BuildPython.current()
+        with zipfile.ZipFile(raw) as z:
+            pythonfmu_init = z.read(PYTHONFMU_INIT).decode("utf-8")
         extra = {f"binaries/linux64/{model}.so": compile_python_loader(model, python),
-                 "resources/python_host.json": python.host_file(model)}
+                 "resources/python_host.json": python.host_file(model),
+                 PYTHONFMU_INIT: runtime_pythonfmu_init(pythonfmu_init).encode("utf-8")}
         _rewrite_deterministic(Path(raw), final, extra, renames={
             f"binaries/linux64/{model}.so": f"binaries/linux64/{model}_pythonfmu.so"})
     if validate:
@@ -321,6 +368,32 @@ def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> 
         if problems:
             raise BuildError(f"{final} does not validate:\n" + "\n".join(f"  - {p}" for p in problems))
     return final
+
+
+#: pythonfmu's package inside an FMU; its ``__init__`` is replaced by :func:`runtime_pythonfmu_init`'s.
+PYTHONFMU_INIT = "resources/pythonfmu/__init__.py"
+_BUILDER_IMPORT = "from .builder import FmuBuilder\n"
+
+
+def runtime_pythonfmu_init(text: str) -> str:
+    """pythonfmu's ``__init__.py`` for an FMU's copy of the package: the same names, but ``FmuBuilder`` (and
+    with it argparse, xml.dom and the builder's other imports, a third of the time an FMU spends loading its
+    code) is imported on first use instead of with the package. An FMU only runs the slave; a host that builds
+    FMUs after loading one still finds ``pythonfmu.FmuBuilder``."""
+    lines = text.splitlines(keepends=True)
+    if lines.count(_BUILDER_IMPORT) != 1:
+        raise BuildError(f"pythonfmu's {PYTHONFMU_INIT} has no line {_BUILDER_IMPORT.strip()!r} to defer (this "
+                         f"build expects pythonfmu 0.7.0's):\n{text}")
+    names = re.findall(r"^from \.\w+ import (.+)$", text, flags=re.M)
+    exported = sorted({n.strip() for line in names for n in line.split(",")} - {"__version__"})
+    return ("".join(line for line in lines if line != _BUILDER_IMPORT)
+            + f"\n# written by `auv-cosim build`: FmuBuilder is imported when first asked for\n"
+            + f"__all__ = {exported!r}\n\n\n"
+            + "def __getattr__(name):\n"
+            + "    if name == \"FmuBuilder\":\n"
+            + "        from .builder import FmuBuilder\n\n"
+            + "        return FmuBuilder\n"
+            + "    raise AttributeError(f\"module {__name__!r} has no attribute {name!r}\")\n")
 
 
 def build_all(dest: str | Path, models: list[str] | None = None) -> list[Path]:
