@@ -12,14 +12,37 @@ import zipfile
 from collections.abc import Callable
 from ctypes import byref
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from fmpy.fmi2 import (
+    FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
+
+class FMU2SlaveCached(FMU2Slave):
+    """fmpy's :class:`~fmpy.fmi2.FMU2Slave`, quicker to create: fmpy works out the C signature of each FMI
+    function from its Python method's annotations (``inspect.signature`` over every member: about 1 ms per
+    instance, as long as instantiating one of our FMUs). The signatures are the same for every instance, so
+    the first instance's are kept and later ones only look the functions up in their own library. (The name
+    starts with ``FMU2``: fmpy picks the functions' prefix by the class name.)"""
+
+    _signatures: ClassVar[dict[str, tuple[Any, Any, Any]] | None] = None
+
+    def _loadFunctions(self) -> None:
+        known = FMU2SlaveCached._signatures
+        if known is None:
+            super()._loadFunctions()
+            FMU2SlaveCached._signatures = {
+                name: (f.argnames, f.argtypes, f.restype) for name, f in self._functions.items()}
+            return
+        for name, (argnames, argtypes, restype) in known.items():
+            function = getattr(self.dll, name)
+            function.argnames, function.argtypes, function.restype = argnames, argtypes, restype
+            self._functions[name] = function
+
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 

@@ -56,7 +56,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueRe
 
 from .checkpoint import Checkpoint, capture, restore_state, state_capable_problems
 from .errors import CheckpointError, StepError, WiringError
-from .fmi import STATUS_NAMES, forget_instance, make_callbacks, unpack_once
+from .fmi import STATUS_NAMES, FMU2SlaveCached, forget_instance, make_callbacks, unpack_once
 from .scenario import Event
 from .system import Endpoint, Value
 from .wiring import ComponentInfo, Wiring, coerce, type_problem
@@ -153,7 +153,7 @@ class Instance:
         self.callbacks = make_callbacks(info.name, self._on_log)
         md = info.md
         self.unzipdir = unpack_once(info.fmu)
-        self.fmu = FMU2Slave(
+        self.fmu = FMU2SlaveCached(
             guid=md.guid, unzipDirectory=self.unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=info.name,
         )
