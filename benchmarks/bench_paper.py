@@ -9,7 +9,9 @@
 * libcosim: ``libcosimpy`` on the same ``.ssp``.
 
 Each measurement runs in a fresh Python process (pythonfmu FMUs share one interpreter per process), and times
-only the run, not the interpreter's start. The best of ``--repeat`` runs is reported.
+only the run, not the interpreter's start. The engines take turns (one run of each, ``--repeat`` times), so
+that a slower phase of the machine (this VM's speed moves 10-20 % within minutes) falls on all of them alike;
+the best of each engine's runs is reported.
 
 A second table compares the stepping alone: the plain loop (after a 0.01 s warm-up run, so that its generated
 code is compiled and cached) against auv-cosim's ``RunReport.stepping_time`` (the master's loop from the first
@@ -73,7 +75,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--only", nargs="+", choices=list(_CODE))
     args = ap.parse_args(argv)
     names = args.only or list(_CODE)
-    runs = {n: [measure(n, args.stop_time) for _ in range(args.repeat)] for n in names}
+    runs: dict[str, list[tuple[float, float | None]]] = {n: [] for n in names}
+    for _ in range(args.repeat):  # the engines take turns: a slow phase of the machine falls on all alike
+        for n in names:
+            runs[n].append(measure(n, args.stop_time))
     walls = {n: min(w for w, _ in r) for n, r in runs.items()}
     floor = walls.get("plain loop")
     ours = walls.get("auv-cosim")
