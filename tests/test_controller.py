@@ -27,6 +27,20 @@ def make(**kw) -> Controller:
     return Controller(ControllerParameters(**kw), ODIN)
 
 
+def test_the_field_docs_are_the_docstrings_python_parses_under_each_field():
+    import ast
+    import inspect
+
+    import auvsim_control.controller as module
+
+    body = next(n for n in ast.parse(inspect.getsource(module)).body
+                if isinstance(n, ast.ClassDef) and n.name == "ControllerParameters").body
+    parsed = {node.target.id: " ".join(nxt.value.value.split()) for node, nxt in zip(body, body[1:])
+              if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)}
+    assert field_docs() == parsed
+    assert list(parsed) == [f.name for f in dataclasses.fields(ControllerParameters)]
+
+
 def test_every_parameter_has_a_docstring_and_a_unit():
     docs = field_docs()
     for f in dataclasses.fields(ControllerParameters):

@@ -51,6 +51,7 @@ import difflib
 import functools
 import inspect
 import math
+import re
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
@@ -208,22 +209,22 @@ def _require(p: ControllerParameters, name: str, ok, need: str, problems: list[s
         problems.append(f"{name} must be {need} {unit}, got {value!r}")
 
 
+#: A field of ControllerParameters and the docstring under it.
+_FIELD_DOC = re.compile(r'^    (\w+): [^\n]*\n    """(.*?)"""', re.M | re.S)
+
+
 @functools.cache
 def field_docs() -> dict[str, str]:
     """The docstring written under each field of :class:`ControllerParameters` (the FMU's descriptions)."""
-    # the module parsed once (inspect.getsource(class) parses it too, and then some: 4x the time)
     source = __loader__.get_source(__name__) if __loader__ is not None else None
     if source is None:
         source = inspect.getsource(sys.modules[__name__])
-    # only the class's lines (to the next line that starts in the first column): a quarter of the time
-    lines = source[source.index("\nclass ControllerParameters") + 1:].split("\n")
-    end = next((i for i, line in enumerate(lines) if i and line and not line[0].isspace()), len(lines))
-    body = next(n for n in ast.parse("\n".join(lines[:end])).body if isinstance(n, ast.ClassDef)).body
-    docs = {}
-    for node, nxt in zip(body, body[1:]):
-        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
-            docs[node.target.id] = " ".join(str(nxt.value.value).split())
-    return docs
+    # the fields come before the class's first method; matched line by line, not parsed (parsing the class
+    # took 0.8 ms of the controller FMU's 8 ms instantiation; tests/test_controller.py checks the two agree)
+    start = source.index("\nclass ControllerParameters")
+    end = source.index("\n    def ", start)
+    return {name: " ".join((ast.literal_eval(f'"""{text}"""') if "\\" in text else text).split())
+            for name, text in _FIELD_DOC.findall(source, start, end)}
 
 
 class ControllerOutput(NamedTuple):
