@@ -9,6 +9,7 @@ for where each number comes from.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import tomllib
@@ -144,8 +145,10 @@ def builtin_names() -> list[str]:
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+@functools.cache
 def builtin(name: str = "odin_like") -> VehicleParameters:
-    """A shipped parameter set by name (``odin_like`` by default)."""
+    """A shipped parameter set by name (``odin_like`` by default), read once per process: the sets are package
+    data and a :class:`VehicleParameters` is immutable (the plant and the controller FMU each resolve theirs)."""
     names = builtin_names()
     if name not in names:
         raise ConfigError(f"unknown vehicle parameter set {name!r}; shipped sets are {names}")
