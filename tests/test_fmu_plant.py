@@ -344,12 +344,19 @@ def test_an_fmu_refuses_a_package_copy_that_differs_from_its_own(built_fmu):
 
 
 def test_identical_copies_are_compared_once_each_and_pythonfmus_builder_is_not_imported(built_fmu):
-    """The second and third copies find the first copy's packages identical (each loaded folder hashed once
-    and remembered); loading an FMU leaves pythonfmu's builder (argparse, xml.dom) unimported, while
+    """The second and third copies find the first copy's packages identical: each folder loaded from is
+    hashed once per process; loading an FMU leaves pythonfmu's builder (argparse, xml.dom) unimported, while
     ``pythonfmu.FmuBuilder`` still resolves."""
     out = ast.literal_eval(run_isolated(f"load_three_copies({str(built_fmu('AUVPlant'))!r})"))
     assert out == {
-        "results": ["instantiated"] * 3,
-        "verified": [("auvsim_fmi", "resources/auvsim_fmi"), ("auvsim_vehicle", "resources/auvsim_vehicle")],
+        "results": ["instantiated"] * 3, "helpers": 1, "hashed": ["resources/auvsim_fmi", "resources/auvsim_vehicle"],
         "builder imported": False, "pythonfmu from the FMU": True, "FmuBuilder": "pythonfmu.builder",
     }
+
+
+def test_an_fmus_entry_module_is_short():
+    """pythonfmu compiles the entry module's text at every instantiation (0.7 ms for the checks inlined)."""
+    from auv_cosim.build import FMUS, entry_module_text
+
+    text = entry_module_text(FMUS["FuzzySMC"], {name: "0" * 64 for name in FMUS["FuzzySMC"].packages})
+    assert len(text.splitlines()) < 20 and "def " not in text

@@ -118,17 +118,18 @@ def load_after_an_edited_copy(path: Path) -> str:
 
 
 def load_three_copies(path: Path) -> str:
-    """Load three unpacked copies of the FMU in one process; return what the second and third compared and
-    whether pythonfmu's builder was imported."""
+    """Load three unpacked copies of the FMU in one process; return which folders the entry checks hashed
+    and whether pythonfmu's builder was imported."""
     import sys
 
     folders = [str(extract(str(path))) for _ in range(3)]
     results = [_instantiate_copy(path, folder, f"copy{i}")[-1] for i, folder in enumerate(folders)]
-    entry = sys.modules[read_model_description(str(path)).coSimulation.modelIdentifier]
-    verified = sorted((name, str(Path(folder).relative_to(folders[0])) if folder.startswith(folders[0])
-                       else folder) for name, folder in entry._VERIFIED)
+    helpers = [m for name, m in sys.modules.items() if name.startswith("_auvsim_entry_")]
+    hashed = sorted(str(Path(folder).relative_to(folders[0])) if folder.startswith(folders[0]) else folder
+                    for helper in helpers for folder in helper._DIGESTS)
     import pythonfmu
 
-    return repr({"results": results, "verified": verified, "builder imported": "pythonfmu.builder" in sys.modules,
+    return repr({"results": results, "helpers": len(helpers), "hashed": hashed,
+                 "builder imported": "pythonfmu.builder" in sys.modules,
                  "pythonfmu from the FMU": pythonfmu.__file__.startswith(folders[0]),
                  "FmuBuilder": pythonfmu.FmuBuilder.__module__})

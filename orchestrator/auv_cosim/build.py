@@ -6,7 +6,9 @@
   slave it checks that any of our packages already loaded in the process (by another FMU, or by the host)
   are byte-identical to the copy this FMU was built with (:func:`bundle_digest`, recorded at build time):
   pythonfmu FMUs share one interpreter, so the first import of a package name wins, and a silent mix of
-  versions would be worse than a clear error, which the FMU logs as it fails to instantiate.
+  versions would be worse than a clear error, which the FMU logs as it fails to instantiate. The checks are
+  in ``resources/_auvsim_entry_<digest>.py`` (:func:`entry_helper_text`): pythonfmu compiles the entry
+  module's text at every instantiation, so that stays a few lines.
 * ``resources/<package>/``: the core packages the slave needs (``.py`` and data files only).
 * ``resources/pythonfmu/`` and ``binaries/``: pythonfmu's runtime, as ``pythonfmu build`` lays it out, except
   that the package's ``__init__`` imports its builder only when asked (:func:`runtime_pythonfmu_init`), and
@@ -161,40 +163,58 @@ def bundle_digest(folder, suffixes=BUNDLED_SUFFIXES):
     return h.hexdigest()
 
 
-_ENTRY_TEMPLATE = '''\
-"""Entry module of the {model} FMU, written by `auv-cosim build`; pythonfmu imports it by name.
+_HELPER_TEMPLATE = '''\
+"""The checks of our FMUs' entry modules, written by `auv-cosim build`.
 
 pythonfmu FMUs in one process share one Python interpreter, so a package imported by an earlier FMU (or by
-the host) is reused here. This module checks that any such package is byte-identical to the copy this FMU was
-built with.
+the host) is reused by the next. :func:`slave_class` checks that any such package is byte-identical to the
+copy the FMU was built with (by SHA-256, :func:`bundle_digest`; each loaded folder is hashed once per
+process), that the FMU's imports are there, and returns the slave class.
+
+This module's name carries a digest of its own text: FMUs whose entry checks are the same share one copy of
+it, and FMUs built with other checks load their own.
 """
 import hashlib
 import os
 import sys
 
-# pythonfmu 0.7.0 re-executes this module's code in every fmi2Instantiate and then releases one reference to
-# this module's globals dict that it never owned (a borrowed reference from PyModule_GetDict). Unbalanced, the
-# dict is freed after a few instantiations and the host crashes. Each execution of this line keeps one
-# reference, which balances the extra release.
-globals().setdefault("_GLOBALS_REFS", []).append(globals())
-
-# pythonfmu puts the instance's resources folder first on sys.path just before it executes this module again;
-# __file__ keeps naming the folder of the first instantiation, which may have been deleted since.
-_HERE = sys.path[0] if os.path.isfile(os.path.join(sys.path[0], "{model}.py")) else os.path.dirname(
-    os.path.abspath(__file__))
-#: the bundled packages and the digest of each, as built (bundle_digest)
-_PACKAGES = {digests!r}
 BUNDLED_SUFFIXES = {suffixes!r}
+
+#: digest of each folder a package was loaded from, once computed
+_DIGESTS = {{}}
+#: classes kept alive: pythonfmu releases a class once more when its construction fails
+_KEEP = []
 
 
 {digest_function}
 
-def _check_loaded_packages(here, verified):
-    # ``here`` is passed in: when pythonfmu executes this module again, its top-level names land in a separate
-    # locals mapping, and a function would still see the first execution's globals. ``verified`` holds the
-    # (package, folder) pairs already found identical in this process: the import and pythonfmu's execution
-    # of this module both check, and so does every further instance.
-    for name, built in _PACKAGES.items():
+def slave_class(module_globals, module_locals, model, digests, module, name, imports, python_version):
+    """The slave class for the instance pythonfmu is creating, for the FMU ``model`` whose entry module has
+    ``module_globals``; ``digests`` maps each package the FMU bundles to its :func:`bundle_digest`.
+
+    pythonfmu 0.7.0 imports the entry module, then executes it again for that first instance and for every
+    further one, each time with a separate mapping of locals (``module_locals``) and the instance's resources
+    folder first on ``sys.path`` (``__file__`` keeps naming the folder of the first instance, which may have
+    been deleted since). An exception raised in those executions is dropped (pythonfmu then reports "module
+    has no attribute ''"), so a refusal there comes as a class whose construction raises it, which pythonfmu
+    logs with its message. At the import itself the refusal is raised, and pythonfmu reports it."""
+    here = sys.path[0]
+    if not os.path.isfile(os.path.join(here, model + ".py")):
+        here = os.path.dirname(os.path.abspath(module_globals["__file__"]))
+    try:
+        _check_loaded_packages(model, here, digests)
+        _check_imports(model, imports, python_version)
+    except ImportError as exc:
+        if module_globals is module_locals:
+            raise
+        return _refusing(getattr(__import__(module, fromlist=[name]), name), str(exc))
+    slave = getattr(__import__(module, fromlist=[name]), name)
+    module_globals.setdefault(name, slave)  # pythonfmu's builder looks the class up by its name
+    return slave
+
+
+def _check_loaded_packages(model, here, digests):
+    for name, built in digests.items():
         module = sys.modules.get(name)
         if module is None or getattr(module, "__file__", None) is None:
             continue
@@ -207,65 +227,65 @@ def _check_loaded_packages(here, verified):
             for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
                 del sys.modules[key]
             continue
-        if (name, loaded) in verified:
-            continue
-        if bundle_digest(loaded) != built:
+        digest = _DIGESTS.get(loaded)
+        if digest is None:
+            digest = _DIGESTS[loaded] = bundle_digest(loaded)
+        if digest != built:
             raise ImportError(
-                "{model} FMU: package %r is already loaded in this process from %s, and it differs from the "
-                "copy this FMU was built with (in %s). pythonfmu FMUs share one interpreter: load FMUs built "
-                "from the same sources, or run this FMU in its own process."
-                % (name, loaded, os.path.join(here, name))
+                "%s FMU: package %r is already loaded in this process from %s, and it differs from the copy "
+                "this FMU was built with (in %s). pythonfmu FMUs share one interpreter: load FMUs built from "
+                "the same sources, or run this FMU in its own process."
+                % (model, name, loaded, os.path.join(here, name))
             )
-        verified.add((name, loaded))
 
 
-def _check_imports():
+def _check_imports(model, imports, python_version):
     # In a host with no Python of its own, the embedded interpreter starts from the base installation of the
     # Python the FMU loaded (not from a virtual environment): say so when a needed package is missing.
-    for name in {imports!r}:
+    for name in imports:
         try:
             __import__(name)
         except ImportError as exc:
             raise ImportError(
-                "{model} FMU: the Python running it (%s, prefix %s) cannot import %s (%s). The FMU needs Python "
-                "{python_version} with %s. In a host that is not Python, set PYTHONPATH to the site-packages "
-                "folder of an environment that has them, e.g. <venv>/lib/python{python_version}/site-packages; "
-                "see resources/python_host.json in the FMU."
-                % (sys.version.split()[0], sys.prefix, name, exc, ", ".join({imports!r}))
+                "%s FMU: the Python running it (%s, prefix %s) cannot import %s (%s). The FMU needs Python %s "
+                "with %s. In a host that is not Python, set PYTHONPATH to the site-packages folder of an "
+                "environment that has them, e.g. <venv>/lib/python%s/site-packages; see "
+                "resources/python_host.json in the FMU."
+                % (model, sys.version.split()[0], sys.prefix, name, exc, python_version, ", ".join(imports),
+                   python_version)
             ) from exc
 
 
 def _refusing(slave, message):
-    # a subclass of the slave whose construction raises ``message``: see below
     def __init__(self, **kwargs):
-        _KEEP.append(type(self))  # pythonfmu releases the class once more when its construction fails
+        _KEEP.append(type(self))
         raise ImportError(message)
 
     return type("_Refused", (slave,), {{"__init__": __init__}})
-
-
-_KEEP = globals().setdefault("_KEEP", [])
-try:
-    _check_loaded_packages(_HERE, globals().setdefault("_VERIFIED", set()))
-    _check_imports()
-except ImportError as _exc:
-    if globals() is locals():  # the import itself: pythonfmu reports why it failed
-        raise
-    # pythonfmu executes this module again for every further instance, and drops an exception raised there
-    # (it then reports "module has no attribute ''"): hand it a class whose construction raises instead, which
-    # it reports with the message. (It takes the class deepest below Fmi2Slave, then looks its name up in the
-    # module's globals.)
-    from {module} import {cls}  # noqa: E402  (loaded already, by the import)
-
-    _Refused = _refusing({cls}, str(_exc))
-    globals()["_Refused"] = _Refused
-else:
-    from {module} import {cls}  # noqa: E402
-
-    # pythonfmu takes the class from this module's globals; when it executes this module again (see above),
-    # the import lands in a separate locals mapping, so bind the class it just imported where pythonfmu looks.
-    globals()["{cls}"] = {cls}
 '''
+
+_ENTRY_TEMPLATE = '''\
+"""Entry module of the {model} FMU, written by `auv-cosim build`; pythonfmu imports it by name.
+
+pythonfmu executes this module again for every instance, compiling its text each time, so it is short: the
+checks (a package another FMU or the host loaded must be the copy this FMU was built with) are in {helper}.py.
+"""
+# pythonfmu 0.7.0 releases one reference to this module's globals at each execution, which it never owned
+# (a borrowed reference from PyModule_GetDict); unbalanced, the dict is freed after a few instances and the
+# host crashes. Each execution keeps one reference, which balances it.
+globals().setdefault("_GLOBALS_REFS", []).append(globals())
+from {helper} import slave_class  # noqa: E402
+
+# pythonfmu looks up, in the module, the name this execution bound to the class (here: _slave)
+_slave = globals()["_slave"] = slave_class(
+    globals(), locals(), "{model}", {digests!r}, "{module}", "{cls}", {imports!r}, "{python_version}")
+'''
+
+
+def entry_helper_text() -> tuple[str, str]:
+    """(module name, source) of the entry modules' checks; the name carries a digest of the source."""
+    text = _HELPER_TEMPLATE.format(suffixes=BUNDLED_SUFFIXES, digest_function=inspect.getsource(bundle_digest))
+    return f"_auvsim_entry_{hashlib.sha256(text.encode()).hexdigest()[:16]}", text
 
 
 def entry_module_text(spec: FmuSpec, digests: dict[str, str], python: BuildPython | None = None) -> str:
@@ -276,8 +296,8 @@ def entry_module_text(spec: FmuSpec, digests: dict[str, str], python: BuildPytho
     module, cls = spec.slave.split(":")
     python = python or BuildPython.current()
     return _ENTRY_TEMPLATE.format(
-        model=spec.model, digests=digests, suffixes=BUNDLED_SUFFIXES, module=module, cls=cls,
-        imports=RUNTIME_IMPORTS, python_version=python.version, digest_function=inspect.getsource(bundle_digest),
+        model=spec.model, digests=digests, module=module, cls=cls, imports=RUNTIME_IMPORTS,
+        python_version=python.version, helper=entry_helper_text()[0],
     )
 
 
@@ -338,6 +358,9 @@ def build_fmu(model: str | FmuSpec, dest: str | Path, validate: bool = True) -> 
         entry = src / f"{model}.py"
         digests = {name: bundle_digest(folder) for name, folder in zip(spec.packages, project)}
         entry.write_text(entry_module_text(spec, digests), encoding="utf-8")
+        helper, helper_text = entry_helper_text()
+        (src / f"{helper}.py").write_text(helper_text, encoding="utf-8")
+        project.append(src / f"{helper}.py")
         raw_dir = tmp / "raw"
         sys.modules.pop(model, None)
         try:
