@@ -149,8 +149,9 @@ FMUS: dict[str, FmuSpec] = {
 def bundle_digest(folder, suffixes=BUNDLED_SUFFIXES):
     """SHA-256 of a package folder's bundled files (names and bytes, ``__pycache__`` left out).
 
-    The build records it for every package an FMU bundles, and the FMU's entry module, which carries this
-    function's own source, computes it for a copy of the package that another FMU or the host loaded before."""
+    The build records it for every package an FMU bundles, and the FMU's entry checks, which carry this
+    function's own source (:func:`entry_helper_text`), compute it for a copy of the package that another FMU
+    or the host loaded before."""
     h = hashlib.sha256()
     for root, dirs, files in os.walk(folder):
         dirs[:] = sorted(d for d in dirs if d != "__pycache__")

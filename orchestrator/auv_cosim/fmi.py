@@ -22,6 +22,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
+
 class FMU2SlaveCached(FMU2Slave):
     """fmpy's :class:`~fmpy.fmi2.FMU2Slave`, quicker to create: fmpy works out the C signature of each FMI
     function from its Python method's annotations (``inspect.signature`` over every member: about 1 ms per
