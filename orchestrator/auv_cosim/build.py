@@ -202,14 +202,17 @@ def slave_class(module_globals, module_locals, model, digests, module, name, imp
     here = sys.path[0]
     if not os.path.isfile(os.path.join(here, model + ".py")):
         here = os.path.dirname(os.path.abspath(module_globals["__file__"]))
+    refusal = None
     try:
         _check_loaded_packages(model, here, digests)
         _check_imports(model, imports, python_version)
     except ImportError as exc:
         if module_globals is module_locals:
             raise
-        return _refusing(getattr(__import__(module, fromlist=[name]), name), str(exc))
+        refusal = str(exc)
     slave = getattr(__import__(module, fromlist=[name]), name)
+    if refusal is not None:
+        return _refusing(slave, refusal)
     module_globals.setdefault(name, slave)  # pythonfmu's builder looks the class up by its name
     return slave
 
@@ -401,8 +404,8 @@ _BUILDER_IMPORT = "from .builder import FmuBuilder\n"
 
 def runtime_pythonfmu_init(text: str) -> str:
     """pythonfmu's ``__init__.py`` for an FMU's copy of the package: the same names, but ``FmuBuilder`` (and
-    with it argparse, xml.dom and the builder's other imports, a third of the time an FMU spends loading its
-    code) is imported on first use instead of with the package. An FMU only runs the slave; a host that builds
+    with it argparse, xml.dom and the builder's other imports: 4-5 ms of loading the paper's three FMUs) is
+    imported on first use instead of with the package. An FMU only runs the slave; a host that builds
     FMUs after loading one still finds ``pythonfmu.FmuBuilder``."""
     lines = text.splitlines(keepends=True)
     if lines.count(_BUILDER_IMPORT) != 1:
@@ -411,7 +414,7 @@ def runtime_pythonfmu_init(text: str) -> str:
     names = re.findall(r"^from \.\w+ import (.+)$", text, flags=re.M)
     exported = sorted({n.strip() for line in names for n in line.split(",")} - {"__version__"})
     return ("".join(line for line in lines if line != _BUILDER_IMPORT)
-            + f"\n# written by `auv-cosim build`: FmuBuilder is imported when first asked for\n"
+            + "\n# written by `auv-cosim build`: FmuBuilder is imported when first asked for\n"
             + f"__all__ = {exported!r}\n\n\n"
             + "def __getattr__(name):\n"
             + "    if name == \"FmuBuilder\":\n"
