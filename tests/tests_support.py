@@ -127,7 +127,7 @@ def load_three_copies(path: Path) -> str:
     helpers = [m for name, m in sys.modules.items() if name.startswith("_auvsim_entry_")]
     hashed = sorted(str(Path(folder).relative_to(folders[0])) if folder.startswith(folders[0]) else folder
                     for helper in helpers for folder in helper._DIGESTS)
-    import pythonfmu
+    import pythonfmu  # only now: the copy the FMUs loaded (imported before, it would be the installed one)
 
     return repr({"results": results, "helpers": len(helpers), "hashed": hashed,
                  "builder imported": "pythonfmu.builder" in sys.modules,

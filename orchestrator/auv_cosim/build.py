@@ -29,6 +29,7 @@ build Python; it records the build Python's libpython path, which is the same on
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -286,8 +287,10 @@ _slave = globals()["_slave"] = slave_class(
 '''
 
 
+@functools.cache
 def entry_helper_text() -> tuple[str, str]:
-    """(module name, source) of the entry modules' checks; the name carries a digest of the source."""
+    """(module name, source) of the entry modules' checks; the name carries a digest of the source (worked out
+    once: every entry module names it, and every FMU bundles it)."""
     text = _HELPER_TEMPLATE.format(suffixes=BUNDLED_SUFFIXES, digest_function=inspect.getsource(bundle_digest))
     return f"_auvsim_entry_{hashlib.sha256(text.encode()).hexdigest()[:16]}", text
 
