@@ -75,29 +75,34 @@ def is_fuzzy(c: Controller) -> bool:
     return c.fuzzy is not None
 
 
-def bits(values) -> str:
-    """Floats compared bit for bit (the sign of a zero included): their reprs."""
-    return repr([float(v) for v in values])
+
+def close(a, b) -> bool:
+    """``numpy.testing.assert_allclose(a, b, rtol=TOL, atol=TOL)`` without NaN equality, as a bool; in plain
+    Python because it runs 30 000 times in this file, where numpy's version took a third of the tier's time."""
+    return len(a) == len(b) and all(abs(x - y) <= TOL + TOL * abs(y) for x, y in zip(a, b))
 
 
 def assert_same_output(a, b, fuzzy: bool) -> None:
-    assert bits(a.eta_d) == bits(b.eta_d)
-    assert bits(a.s) == bits(b.s)
-    assert bits([a.region_value, a.inside]) == bits([b.region_value, b.inside])
+    """Every field bit for bit (reprs: the sign of a zero too, and floats, not numpy scalars), the fuzzy
+    gain and the force it feeds to :data:`TOL`."""
     if fuzzy:
-        np.testing.assert_allclose(a.K, b.K, rtol=TOL, atol=TOL)
-        np.testing.assert_allclose(a.tau, b.tau, rtol=TOL, atol=TOL)
-    else:
-        assert bits(a.K) == bits(b.K) and bits(a.tau) == bits(b.tau)
+        assert close(a.K, b.K) and close(a.tau, b.tau), (a.K, b.K, a.tau, b.tau)
+        a, b = a._replace(K=(), tau=()), b._replace(K=(), tau=())
+    assert repr(a) == repr(b)
 
 
 def assert_same_state(fast: Controller, ref: Controller) -> None:
     a, b = fast.get_state(), ref.get_state()
     out_a, out_b = a.pop("output"), b.pop("output")
-    assert json.dumps(a) == json.dumps(b)  # sample time, count and both filter memories bit for bit
-    assert_same_output(type(fast.output)(**{k: tuple(v) if isinstance(v, list) else v for k, v in out_a.items()}),
-                       type(ref.output)(**{k: tuple(v) if isinstance(v, list) else v for k, v in out_b.items()}),
-                       is_fuzzy(fast))
+    assert repr(a) == repr(b)  # sample time, count, both filter memories and the estimate, bit for bit
+    if is_fuzzy(fast):
+        assert close(out_a.pop("K"), out_b.pop("K")) and close(out_a.pop("tau"), out_b.pop("tau"))
+    assert repr(out_a) == repr(out_b)
+
+
+def pick(rng, values):
+    """One of ``values``, uniformly (``rng.choice`` costs 15 times more, and this file draws 50 000 of them)."""
+    return values[int(rng.random() * len(values))]
 
 
 def pose(rng, kind: str, centre, ref_attitude, kappa: float, eps) -> tuple[list[float], list[float]]:
@@ -109,7 +114,7 @@ def pose(rng, kind: str, centre, ref_attitude, kappa: float, eps) -> tuple[list[
         pos = direction * rng.uniform(0, kappa) * 0.999
         ang = att + rng.uniform(-1, 1, 3) * np.asarray(eps) * 0.999
     elif kind == "edge":  # on the sphere and the bands, and a hair outside or inside
-        pos = direction * kappa * (1 + rng.choice([-1e-12, 0.0, 1e-12, 1e-6]))
+        pos = direction * kappa * (1 + pick(rng, (-1e-12, 0.0, 1e-12, 1e-6)))
         ang = att + np.asarray(eps) * rng.choice([-1, 1], 3) * (1 + rng.choice([-1e-12, 0.0, 1e-9], 3))
     elif kind == "shell":  # about the edge: inside, in the observer's target margin, a little outside
         pos = direction * kappa * rng.uniform(0.6, 1.2)
@@ -127,7 +132,7 @@ def pose(rng, kind: str, centre, ref_attitude, kappa: float, eps) -> tuple[list[
         raise ValueError(kind)
     ang[1] = float(np.clip(ang[1], -1.4, 1.4))  # keep clear of the pitch singularity
     eta = [*(np.asarray(centre, dtype=float) + pos), *ang]
-    nu = rng.normal(size=6) * rng.choice([0.0, 1e-3, 0.05, 0.5])
+    nu = rng.normal(size=6) * pick(rng, (0.0, 1e-3, 0.05, 0.5))
     return [float(v) for v in eta], [float(v) for v in nu]
 
 
@@ -138,13 +143,11 @@ def run_pair(fast, ref, rng, n: int, kinds=KINDS, irregular: bool = False) -> No
     p = fast.params
     t = 0.0
     for k in range(n):
-        t = t + (p.sample_time * rng.choice([0.3, 1.0, 2.0, 7.0]) if irregular else p.sample_time)
-        kind = kinds[k % len(kinds)] if rng.uniform() < 0.7 else "inside"
+        t = t + (p.sample_time * pick(rng, (0.3, 1.0, 2.0, 7.0)) if irregular else p.sample_time)
+        kind = kinds[k % len(kinds)] if rng.random() < 0.7 else "inside"
         eta, nu = pose(rng, kind, fast.reference.eta_d(t)[:3], p.reference_attitude, p.kappa_r, p.epsilon)
-        out_a, out_b = fast.sample(t, eta, nu), ref.sample(t, eta, nu)
-        assert_same_output(out_a, out_b, is_fuzzy(fast))
-        assert out_a is fast.output
-        assert_same_state(fast, ref)
+        assert fast.sample(t, eta, nu) is fast.output and ref.sample(t, eta, nu) is ref.output
+        assert_same_state(fast, ref)  # the memories and every output
 
 
 @pytest.mark.parametrize("mode", MODES)

@@ -127,7 +127,10 @@ def test_rk4_matches_solve_ivp_with_held_inputs():
     vc = [0.1, -0.05, 0.02]
     T, h = 10.0, 0.01
     checkpoints = np.arange(1, 11) * 1.0
-    sol = solve_ivp(lambda t, x: state_derivative_reference(params, x, tau, vc), (0, T), x0,
+    # The right-hand side is the closed form (equal to the reference matrices to 1e-12, tested above): this test
+    # is about the integration, and the closed form is ten times cheaper for DOP853's thousands of calls.
+    tau_l, vc_l = list(tau), list(vc)
+    sol = solve_ivp(lambda t, x: model.derivative(x.tolist(), tau_l, vc_l), (0, T), x0,
                     method="DOP853", rtol=2.3e-14, atol=1e-16, t_eval=checkpoints)
     # RK4's global error is O(h^4): within 1e-7 with one sub-step, and 8^4 = 4096 times smaller with eight,
     # down to the reference's own error (DOP853 at its tightest tolerance: about 1e-11 here; at rtol 1e-13 it
