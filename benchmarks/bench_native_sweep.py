@@ -11,10 +11,10 @@ folder on an embedded Dask LocalCluster of ``--workers`` processes, as ``auv-cos
 as ``benchmarks/bench_sweep.py`` measures one: the study's wall time, the cluster's start and stop included). The
 compiled study runs first, then the Python one, with the same draws (the Python study's first ``--python-runs``).
 
-Then one run of each kind, in this process, taken apart (best of 5): as a study's worker runs it (the SSP read,
-the FMUs loaded, the steps with the metrics and the results CSV, whose text a child process writes, the summary;
-a study deletes the CSV afterwards unless ``keep_timeseries``), and the same run with no results CSV (the metrics
-fed from the rows). No figure is asserted; docs/native_fmus.md quotes them.
+Then one run of each kind, in this process, taken apart (best of 5): as a study's worker runs it with
+``keep_timeseries = false`` (the SSP read, the FMUs loaded, the steps with the metrics fed from the rows, the
+summary; no results CSV), and as one with ``keep_timeseries = true`` (the same with the results CSV, whose text a
+child process writes). No figure is asserted; docs/performance.md quotes them.
 """
 from __future__ import annotations
 
@@ -63,31 +63,21 @@ def cluster_overhead(workers: int) -> float:
 
 
 def one_run_apart(scenario: str, stop_time: float, repeat: int = 5) -> dict[str, float]:
-    """Seconds of one run (best of ``repeat``): as a study's worker runs it (``run_scenario``: the SSP read, the
-    FMUs loaded, the steps with the metrics and the results CSV, the summary), its stepping, and the same run
-    with no results CSV (read, load, step with the metrics fed, the metrics' result), and that run's stepping."""
-    import json
-
-    from auv_cosim.simulation.master import Master
-    from auv_cosim.simulation.run import metrics_plan, prepare, run_scenario, settings_of
+    """Seconds of one run (best of ``repeat``), wall and stepping, as a study's worker runs it without a results
+    CSV (``keep_timeseries = false``) and with one."""
+    from auv_cosim.simulation.run import run_scenario
     from auv_cosim.simulation.scenario import load_scenario
-    from bench_native import _Metrics
 
     sc = load_scenario(REPO / "scenarios" / scenario, stop_time=stop_time, progress=False)
-    out: dict[str, list[float]] = {"wall": [], "stepping": [], "no_csv": [], "no_csv_stepping": []}
+    out: dict[str, list[float]] = {"wall": [], "stepping": [], "csv_wall": [], "csv_stepping": []}
     with tempfile.TemporaryDirectory(prefix="bench_native_run_") as tmp:
         for k in range(repeat):
-            t = time.perf_counter()
-            result = run_scenario(sc, output_dir=Path(tmp) / f"run{k}", figures=False, progress=False)
-            out["wall"].append(time.perf_counter() - t)
-            out["stepping"].append(result.report.stepping_time)
-            t = time.perf_counter()
-            wiring = prepare(sc, Path(tmp) / f"fmus{k}")
-            recorder = _Metrics(metrics_plan(sc, wiring))
-            report = Master(wiring, settings_of(sc), recorder=recorder).run()
-            (Path(tmp) / f"summary{k}.json").write_text(json.dumps(recorder.feed.result()))
-            out["no_csv"].append(time.perf_counter() - t)
-            out["no_csv_stepping"].append(report.stepping_time)
+            for csv, prefix in ((False, ""), (True, "csv_")):
+                t = time.perf_counter()
+                result = run_scenario(sc, output_dir=Path(tmp) / f"run{k}{prefix}", figures=False, progress=False,
+                                      results_file=csv)
+                out[prefix + "wall"].append(time.perf_counter() - t)
+                out[prefix + "stepping"].append(result.report.stepping_time)
     return {k: min(v) for k, v in out.items()}
 
 
@@ -114,14 +104,14 @@ def main(argv: list[str] | None = None) -> None:
     rows, apart = [], {}
     for name, scenario in (("compiled FMUs", "paper_native.toml"), ("Python FMUs", "paper.toml")):
         r = apart[name] = one_run_apart(scenario, args.stop_time)
-        rows.append([name, f"{r['wall'] * 1e3:.0f}", f"{r['stepping'] * 1e3:.0f}", f"{r['no_csv'] * 1e3:.0f}",
-                     f"{r['no_csv_stepping'] * 1e3:.1f}"])
+        rows.append([name, f"{r['wall'] * 1e3:.0f}", f"{r['stepping'] * 1e3:.1f}", f"{r['csv_wall'] * 1e3:.0f}",
+                     f"{r['csv_stepping'] * 1e3:.0f}"])
     print(f"one run of {args.stop_time:g} s in this process, best of 5 [ms]\n")
-    print(table(["FMUs", "as a study runs it: wall", "its stepping (waits for the CSV writer)",
-                 "the same run with no results CSV: wall", "its stepping"], rows))
+    print(table(["FMUs", "keep_timeseries = false: wall", "its stepping", "keep_timeseries = true: wall",
+                 "its stepping (waits for the CSV writer)"], rows))
     c, p = apart["compiled FMUs"], apart["Python FMUs"]
-    print(f"\none run, Python / compiled: {p['wall'] / c['wall']:.1f}x as a study runs it, "
-          f"{p['no_csv'] / c['no_csv']:.1f}x with no results CSV")
+    print(f"\none run, Python / compiled: {p['wall'] / c['wall']:.1f}x without the results CSV, "
+          f"{p['csv_wall'] / c['csv_wall']:.1f}x with it")
 
 
 if __name__ == "__main__":  # the LocalCluster's worker processes are spawned: they import this file
