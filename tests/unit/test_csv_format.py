@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from auv_cosim.simulation.csv_writer import csv_block, csv_lines
+from auv_cosim.simulation.csv_writer import csv_block, csv_lines, csv_reals
 from auv_cosim.simulation.results import CsvPipe, CsvStream, read_results
 
 
@@ -51,6 +51,15 @@ def test_an_array_of_rows_gives_the_same_text_as_its_rows():
     assert csv_block(np.zeros((0, 3))) == b""
 
 
+def test_rows_of_python_floats_give_the_same_text_through_the_short_path():
+    values = _awkward_doubles(4000)
+    rows = values[: len(values) // 8 * 8].reshape(-1, 8).tolist()
+    assert csv_reals(rows) == csv_lines(rows)
+    odd = [[0.0, 2.0, 1.0, math.nan], [0.01, 3.0, 0.0, math.inf], [0.02, 4.0, 1.0, -math.inf]]
+    assert csv_reals(odd) == csv_lines(odd) and csv_reals(odd, [1, 2]) == csv_lines(odd, [1, 2])
+    assert csv_reals([]) == b""
+
+
 def test_a_value_that_is_no_number_is_named():
     with pytest.raises(TypeError, match=r"'abc' \(str\); expected numbers"):
         csv_lines([[0.0, "abc"]])
@@ -60,19 +69,20 @@ def test_a_value_that_is_no_number_is_named():
         csv_lines([[0.0, None]])
 
 
-def test_the_pipe_and_the_stream_write_the_same_file(tmp_path):
+@pytest.mark.parametrize("kinds", ["rrri", "rrrr"])
+def test_the_pipe_and_the_stream_write_the_same_file(tmp_path, kinds):
     values = _awkward_doubles(3000)[:2997].reshape(-1, 3)
     rows = np.column_stack([np.arange(len(values)) * 0.01, values, np.arange(len(values)) % 2])
-    columns, kinds = ["a", "b", "c", "flag"], "rrri"
+    columns = ["a", "b", "c", "flag"]
     with CsvPipe(tmp_path / "pipe.csv", columns, kinds) as pipe:
         for row in rows:
             pipe.write(row)
     with CsvStream(tmp_path / "stream.csv", columns) as stream:
-        stream.write_rows(rows.tolist(), integer_columns=[4])
+        stream.write_rows(rows.tolist(), integer_columns=[4] if kinds.endswith("i") else [])
     pipe_text = (tmp_path / "pipe.csv").read_text()
     assert pipe_text == (tmp_path / "stream.csv").read_text()
     assert pipe_text.splitlines()[0] == '"time","a","b","c","flag"'
-    assert pipe_text.splitlines()[2].endswith(",1")
+    assert pipe_text.splitlines()[2].endswith(",1" if kinds.endswith("i") else ",1.0")
     back = read_results(tmp_path / "pipe.csv")
     for j, name in enumerate(["time", *columns]):
         assert back[name].tobytes() == rows[:, j].tobytes()

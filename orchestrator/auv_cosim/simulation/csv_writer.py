@@ -7,7 +7,8 @@ integers.
 
 The child: text formatting of a long run's rows belongs on the other core (docs/performance.md), so the
 master hands rows to this process as raw doubles through a pipe; the child writes them as text and flushes
-after every batch it reads.
+after every batch it reads. It imports no numpy (its rows are read with ``memoryview.cast``): a compiled run
+steps faster than an interpreter with numpy starts (about 200 ms against 90 ms without), and waits for it.
 
 Crash safety: what the master has written into the pipe is in the kernel's buffer; if the master dies (even
 by SIGKILL) the pipe reaches end-of-file and the child still writes every row it received. The child ignores
@@ -30,9 +31,12 @@ import signal
 import sys
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import numpy as np
 import orjson
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: Pause between reads while rows trickle in: the master's writes then fill the pipe's buffer without
 #: waking this process for every row (at the end of a run the master waits up to this long for the last rows).
@@ -49,7 +53,7 @@ def csv_lines(rows: Sequence[Sequence[float]], integer_columns: Sequence[int] = 
         for row in rows:
             for i in integer_columns:
                 row[i] = int(row[i])
-    text = orjson.dumps(rows, default=_number)[2:-2].replace(b"],[", b"\n") + b"\n"
+    text = _lines(orjson.dumps(rows, default=_number))
     if b'"' in text or b"{" in text or b"[" in text or b"]" in text:  # a string, mapping or sequence
         for row in rows:
             for value in row:
@@ -76,8 +80,23 @@ def csv_block(block: np.ndarray, integer_columns: Sequence[int] = ()) -> bytes:
     if not integer_columns:
         text = orjson.dumps(block, option=orjson.OPT_SERIALIZE_NUMPY)
         if b"null" not in text:  # orjson writes NaN and infinities as null
-            return text[2:-2].replace(b"],[", b"\n") + b"\n"
+            return _lines(text)
     return csv_lines(block.tolist(), integer_columns)
+
+
+def csv_reals(rows: list[list[float]], integer_columns: Sequence[int] = ()) -> bytes:
+    """:func:`csv_lines` of rows of Python floats (the child's rows, read from doubles), the same text: the
+    checks for strings, mappings and booleans that such rows cannot hold are left out."""
+    if rows and not integer_columns:
+        text = orjson.dumps(rows)
+        if b"null" not in text:  # orjson writes NaN and infinities as null
+            return _lines(text)
+    return csv_lines(rows, integer_columns)
+
+
+def _lines(text: bytes) -> bytes:
+    """orjson's ``[[a,b],[c,d]]`` as ``a,b\nc,d\n`` (split and joined: 1.6x faster than ``bytes.replace``)."""
+    return b"\n".join(text[2:-2].split(b"],[")) + b"\n"
 
 
 def _non_finite(value: object) -> bytes:
@@ -136,7 +155,8 @@ def main(argv: list[str]) -> int:
             n = len(pending) // size
             if n:
                 body, pending = pending[: n * size], pending[n * size:]
-                out.write(csv_block(np.frombuffer(body, dtype=np.float64).reshape(n, width), integers))
+                values = memoryview(body).cast("d").tolist()
+                out.write(csv_reals([values[i:i + width] for i in range(0, len(values), width)], integers))
                 out.flush()
     return 0
 
