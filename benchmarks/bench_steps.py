@@ -76,6 +76,17 @@ def fmus() -> tuple[list[list[object]], float]:
     return rows, total
 
 
+def per_step(run) -> float:
+    """Microseconds per step from ``run(stop_time)``: the best of three 60 s runs less the best of three 30 s runs,
+    over the 3000 steps between (the two lengths taking turns; the minimum of each, not of their differences,
+    which a slow 30 s run would bias low)."""
+    long, short = [], []
+    for _ in range(3):
+        long.append(run(60.0))
+        short.append(run(30.0))
+    return (min(long) - min(short)) / 3000 * 1e6
+
+
 def whole_run() -> float:
     """Microseconds per step of a whole orchestrated run, results to a null sink: the difference between
     a 60 s and a 30 s run, so that instantiation and initialization cancel out."""
@@ -87,7 +98,7 @@ def whole_run() -> float:
         master.run()
         return time.perf_counter() - t
 
-    return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
+    return per_step(run)
 
 
 def plain_loop_step() -> float:
@@ -99,7 +110,7 @@ def plain_loop_step() -> float:
         run_plain_loop(stop_time=stop)
         return time.perf_counter() - t
 
-    return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
+    return per_step(run)
 
 
 def trivial_fmus(n: int = 3) -> float:
@@ -123,7 +134,7 @@ def trivial_fmus(n: int = 3) -> float:
         master.run()
         return time.perf_counter() - t
 
-    return min((run(60.0) - run(30.0)) / 3000 * 1e6 for _ in range(3))
+    return per_step(run)
 
 
 def writing(columns: int = 80) -> list[list[object]]:
