@@ -81,6 +81,26 @@ class Driver:
             self.fmu.freeInstance()
 
 
+def init_problems(path: Path, params: dict, instance: str = "bad") -> tuple[int, list[str], Driver]:
+    """Set ``params``, initialize, and expect the FMU to refuse them: (the status of
+    ``fmi2ExitInitializationMode``, the problems its "invalid parameters" message lists one by one, the driver,
+    still to be freed)."""
+    import pytest
+    from fmpy.fmi1 import FMICallException
+
+    d = Driver(path, instance)
+    d.set_values(params)
+    d.fmu.enterInitializationMode()
+    with pytest.raises(FMICallException) as info:
+        d.fmu.exitInitializationMode()
+    message = next(m for s, m in d.log if s >= 3 and "invalid parameters: " in m)
+    text = message.split("invalid parameters: ", 1)[1]
+    text = text.split(f"{instance}: ", 1)[1] if text.startswith(f"{instance}: ") else text  # Python: the source
+    lines = text.split("\n")
+    problems = [line.strip()[2:] for line in lines[1:]] if lines[0].endswith("problems:") else [text]
+    return info.value.status, problems, d
+
+
 def instantiate_many(path: Path, n: int) -> int:
     """Instantiate, initialize, step and free the FMU ``n`` times from one unzipped folder; return the count."""
     md = read_model_description(str(path))

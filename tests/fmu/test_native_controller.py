@@ -20,7 +20,7 @@ from auvsim_control import ControllerParameters
 from auvsim_control.controller import FUZZY_MODES
 from auvsim_control.parameters import CHOICES
 
-from support import Driver
+from support import Driver, init_problems
 
 H = 0.01
 DISCARD, ERROR = 2, 3
@@ -183,19 +183,11 @@ def test_a_failed_sample_is_a_discard_with_the_python_fmus_message(fmus, paper_i
     assert words in results["native"][2]
 
 
-def init_problems(path, params, instance="bad"):
-    d = Driver(path, instance)
-    d.set_values(params)
-    d.fmu.enterInitializationMode()
-    with pytest.raises(FMICallException) as info:
-        d.fmu.exitInitializationMode()
-    message = next(m for s, m in d.log if s >= ERROR and "invalid parameters: " in m)
-    text = message.split("invalid parameters: ", 1)[1]
-    text = text.split(f"{instance}: ", 1)[1] if text.startswith(f"{instance}: ") else text  # Python: the source
-    lines = text.split("\n")
+def refused(path, params) -> tuple[int, list[str]]:
+    """:func:`support.init_problems`, the instance freed."""
+    status, problems, d = init_problems(path, params)
     d.fmu.freeInstance()
-    problems = [line.strip()[2:] for line in lines[1:]] if lines[0].endswith("problems:") else [text]
-    return info.value.status, problems
+    return status, problems
 
 
 @pytest.mark.parametrize("params", [
@@ -210,8 +202,8 @@ def init_problems(path, params, instance="bad"):
 ], ids=["hint_and_finiteness", "hint_and_ranges", "ranges", "case_and_nan", "empty_mode", "choices_and_observer",
         "three_choices"])
 def test_invalid_parameters_are_named_as_the_python_fmu_names_them(fmus, params):
-    status, ours = init_problems(fmus["native"], params)
-    _, theirs = init_problems(fmus["python"], params)
+    status, ours = refused(fmus["native"], params)
+    _, theirs = refused(fmus["python"], params)
     assert status == ERROR
     extra = [p for p in ours[len(theirs):]]
     assert ours[:len(theirs)] == theirs, (ours, theirs)
@@ -219,7 +211,7 @@ def test_invalid_parameters_are_named_as_the_python_fmu_names_them(fmus, params)
 
 
 def test_structural_values_and_another_vehicle_are_refused_with_the_build_step(fmus):
-    status, problems = init_problems(fmus["native"], {"model_mismatch": 1.25, "s_breakpoints[1]": -0.4,
+    status, problems = refused(fmus["native"], {"model_mismatch": 1.25, "s_breakpoints[1]": -0.4,
                                                       "vehicle": "heavy.toml"})
     assert status == ERROR
     assert problems == [

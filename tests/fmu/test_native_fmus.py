@@ -27,7 +27,7 @@ from auv_cosim.fmi import make_callbacks
 from auv_cosim.simulation.plain_loop import run_plain_loop
 from auvsim_vehicle import builtin
 
-from support import REPO, Driver
+from support import REPO, Driver, init_problems
 
 ODIN = builtin("odin_like")
 H = 0.01
@@ -281,26 +281,11 @@ def test_a_failed_step_is_a_discard_with_the_python_fmus_message(native, built_f
     assert message == message_py, (message, message_py)
 
 
-def _init_problems(path, params, instance="bad"):
-    """(status, the problems of the "invalid parameters" message one by one, the driver)."""
-    d = Driver(path, instance)
-    d.set_values(params)
-    d.fmu.enterInitializationMode()
-    with pytest.raises(FMICallException) as info:
-        d.fmu.exitInitializationMode()
-    message = next(m for s, m in d.log if s >= ERROR and "invalid parameters: " in m)
-    text = message.split("invalid parameters: ", 1)[1]
-    text = text.split(f"{instance}: ", 1)[1] if text.startswith(f"{instance}: ") else text  # Python: the source
-    lines = text.split("\n")
-    problems = [line.strip()[2:] for line in lines[1:]] if lines[0].endswith("problems:") else [text]
-    return info.value.status, problems, d
-
-
 def test_invalid_plant_parameters_are_all_named_at_once(native, built_fmu):
     params = {"n_substeps": 0, "tau_limit_scale": -1.0, "eta0[2]": math.nan, "nu0[6]": math.inf}
-    _, problems_py, d_py = _init_problems(built_fmu("AUVPlant"), params, "bad")
+    _, problems_py, d_py = init_problems(built_fmu("AUVPlant"), params, "bad")
     d_py.fmu.freeInstance()
-    status, problems, d = _init_problems(native["AUVPlant"], params, "bad")
+    status, problems, d = init_problems(native["AUVPlant"], params, "bad")
     assert status == ERROR
     assert problems == problems_py == [
         "parameter 'n_substeps' must be an integer >= 1, got 0",
@@ -322,9 +307,9 @@ def test_invalid_plant_parameters_are_all_named_at_once(native, built_fmu):
 def test_invalid_current_parameters_are_named_as_the_python_fmu_names_them(native, built_fmu):
     for params in ({"mode": "tidal", "mu": math.nan}, {"speed": -1.0, "mu": 0.0, "speed_max": -1.0, "seed": -2},
                    {"direction_sigma": -0.1}):
-        _, problems_py, d_py = _init_problems(built_fmu("OceanCurrent"), params, "bad")
+        _, problems_py, d_py = init_problems(built_fmu("OceanCurrent"), params, "bad")
         d_py.fmu.freeInstance()
-        status, problems, d = _init_problems(native["OceanCurrent"], params, "bad")
+        status, problems, d = init_problems(native["OceanCurrent"], params, "bad")
         d.fmu.freeInstance()
         assert status == ERROR and problems == problems_py, (problems, problems_py)
 
