@@ -75,7 +75,6 @@ def is_fuzzy(c: Controller) -> bool:
     return c.fuzzy is not None
 
 
-
 def close(a, b) -> bool:
     """``numpy.testing.assert_allclose(a, b, rtol=TOL, atol=TOL)`` without NaN equality, as a bool; in plain
     Python because it runs 30 000 times in this file, where numpy's version took a third of the tier's time."""

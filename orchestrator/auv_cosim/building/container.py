@@ -217,7 +217,6 @@ def build_closed_loop(dest: str | Path, fmus_dir: str | Path | None = None, spec
     entries["modelDescription.xml"] = md_text.replace(_GUID_PLACEHOLDER, guid).encode("utf-8")
     entries["resources/container.json"] = json_text.replace(_GUID_PLACEHOLDER, guid).encode("utf-8")
 
-
     dest.mkdir(parents=True, exist_ok=True)
     final = dest / f"{MODEL_NAME}.fmu"
     write_reproducible_zip(final, entries)

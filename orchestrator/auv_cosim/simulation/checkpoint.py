@@ -396,7 +396,6 @@ def state_capable_problems(wiring: Wiring) -> list[str]:
     return out
 
 
-
 def steps_of(times: Any, start_time: float, step_size: float, stop_time: float) -> list[int]:
     """Base steps of checkpoint ``times`` (s); every time off the step grid or outside the run is reported."""
     problems, steps = [], []

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from auvsim_control.region_metrics import ENTRY_TOLERANCE, STEADY_FRACTION
 
+
 @dataclass(frozen=True)
 class Signals:
     """Which recorded columns the metrics read: the ``plant``'s ``eta``, ``nu`` and ``tau_applied`` and the
@@ -214,8 +215,6 @@ def summarize(result: np.ndarray, kappa_r: float, tolerance: float = ENTRY_TOLER
         "chattering_index_after_entry": None if i is None else chattering_index(result, t_enter, signals),
         "max_abs_tau": max_abs_tau(result, signals),
     }
-
-
 
 
 class StreamingSummary:

@@ -209,7 +209,6 @@ def _number(text: str) -> float:
     return float(text)
 
 
-
 def write_json(path: str | Path, data: dict[str, Any]) -> Path:
     """Write ``data`` as indented JSON (non-finite floats become null: JSON has no NaN)."""
     return write_atomically(path, json.dumps(_clean(data), indent=2) + "\n")

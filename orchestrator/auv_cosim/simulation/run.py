@@ -34,6 +34,7 @@ from ..system.wiring import Wiring, check_system, load_components
 
 log = logging.getLogger("auv_cosim.simulation.run")
 
+
 @dataclass
 class RunResult:
     """Where the results are, what happened and what was measured."""

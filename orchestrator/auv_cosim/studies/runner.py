@@ -37,6 +37,8 @@ from .worker import execute_base, execute_run, task_of
 #: The scheduler of the embedded cluster: no dashboard, and its HTTP endpoints (health, metrics) on a free port of
 #: the loopback interface, not on 8787 of every interface (taken when another cluster runs).
 LOCAL_SCHEDULER = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
+
+
 @dataclass
 class StudyResult:
     """What a study did: ``rows`` is the table (plan order), the counts are of this invocation."""
@@ -56,7 +58,6 @@ class StudyResult:
     @property
     def completed(self) -> int:
         return sum(r["status"] == "completed" for r in self.rows)
-
 
 
 def run_study(study: Study, *, workers: int | None = None, scheduler: str | None = None, progress: bool = True,

@@ -108,7 +108,6 @@ class RunSpec:
     parameters: dict[str, Value]
 
 
-
 def load_study(path: str | Path, output_dir: str | Path | None = None) -> Study:
     """Read and validate a study file, its scenario, and every axis against the FMUs; one :class:`StudyError`
     lists every problem."""
@@ -354,8 +353,6 @@ def _variable(components: dict[str, Any], key: str) -> Any:
         return None
     comp = components.get(ep.component)
     return comp.variables.get(ep.variable) if comp is not None else None
-
-
 
 
 def _unique(items: list[str]) -> list[str]:

@@ -18,6 +18,7 @@ from .study import RunSpec, Study
 
 log = logging.getLogger("auv_cosim.studies.worker")
 
+
 def execute_run(task: dict[str, Any], base: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run one study run (``task`` from :func:`task_of`); return its record. Never raises: an error is recorded.
 

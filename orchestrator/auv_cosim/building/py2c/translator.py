@@ -14,6 +14,7 @@ from typing import Any
 from .function import _Function, _FunctionTranslator, _SourceDef
 from .kinds import _C_TYPE, Extern, Optional, Record, TranslationError, Vector
 
+
 class Translator:
     """Collects Python functions and their callees, and writes them as C (see the package docstring).
 

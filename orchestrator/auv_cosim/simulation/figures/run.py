@@ -13,6 +13,7 @@ from .data import (
     gain_surfaces, read_run, xyz,
 )
 
+
 def _instants(n_rows: int, n: int = 6) -> np.ndarray:
     return np.linspace(0, n_rows - 1, n).round().astype(int)
 
