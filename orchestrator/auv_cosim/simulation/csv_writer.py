@@ -95,7 +95,8 @@ def csv_reals(rows: list[list[float]], integer_columns: Sequence[int] = ()) -> b
 
 
 def _lines(text: bytes) -> bytes:
-    """orjson's ``[[a,b],[c,d]]`` as ``a,b\nc,d\n`` (split and joined: 1.6x faster than ``bytes.replace``)."""
+    """orjson's ``[[a,b],[c,d]]`` as the lines ``a,b`` and ``c,d``, each ending in a newline (split and joined:
+    1.6x faster than ``bytes.replace``)."""
     return b"\n".join(text[2:-2].split(b"],[")) + b"\n"
 
 
