@@ -120,10 +120,9 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    from .building.python_fmus import FMUS
-    from .building.native_fmus import NATIVE_MODELS
+    from .building import MODELS
 
-    buildable = [*sorted(FMUS), *(f"native/{m}" for m in NATIVE_MODELS)]
+    buildable = [*sorted(MODELS), *(f"native/{m}" for m in MODELS)]
     parser = argparse.ArgumentParser(
         prog="auv-cosim",
         description="FMI co-simulation of an AUV under fuzzy sliding-mode region-tracking control.",

@@ -106,3 +106,15 @@ def test_the_command_line_sets_one_blas_thread_before_numpy_is_imported():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "1"
+
+
+def test_parsing_the_command_line_imports_no_build_machinery():
+    """Every command parses its arguments first; the build modules (with importlib.metadata and the C
+    translator) cost 0.15 s of each command's start when the parser imported them for the FMU names."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from auv_cosim.cli import make_parser; make_parser().parse_args(['run', 'x.toml']); "
+            "print(sorted(m for m in sys.modules if m.startswith('auv_cosim.building.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

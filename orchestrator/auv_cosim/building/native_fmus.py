@@ -49,6 +49,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .. import __version__
+from . import MODELS
 from ..archives import write_reproducible_zip
 from .python_fmus import BuildError, validate_fmu
 from .py2c import Translator, c_float, c_string
@@ -56,7 +57,7 @@ from .py2c import Translator, c_float, c_string
 #: Folder of the C sources of the compiled FMUs.
 NATIVE_DIR = Path(__file__).resolve().parent / "native"
 #: The compiled FMUs, in the order ``auv-cosim build`` writes them.
-NATIVE_MODELS = ("AUVPlant", "OceanCurrent", "FuzzySMC")
+NATIVE_MODELS = MODELS
 #: C compilers by platform: the variable that overrides each, its default and the Debian package.
 COMPILERS = {"linux64": ("CC", "gcc", "gcc libc6-dev"),
              "win64": ("MINGW_CC", "x86_64-w64-mingw32-gcc", "gcc-mingw-w64-x86-64")}

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib
-import importlib.metadata
 import importlib.util
 import json
 import os
@@ -50,7 +49,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..archives import write_reproducible_zip
-from . import pythonfmu_compat
+from . import MODELS, pythonfmu_compat
 from .fmu_entry import BUNDLED_SUFFIXES, bundle_digest
 from .pythonfmu_compat import BuildError
 
@@ -70,6 +69,8 @@ LIBPYTHON_ENV, LIBPYTHON_ENV_DEPRECATED = "AUV_COSIM_LIBPYTHON", "AUVSIM_LIBPYTH
 
 def minimum_python() -> tuple[int, int]:
     """The oldest Python the FMUs run on: the project's own ``Requires-Python`` (">=3.11")."""
+    import importlib.metadata  # here, not at the top: it costs 0.1 s, and the command line imports this module
+
     try:
         requires = importlib.metadata.metadata("auv-cosim")["Requires-Python"] or ""
     except importlib.metadata.PackageNotFoundError:
@@ -170,6 +171,10 @@ FMUS: dict[str, FmuSpec] = {
         ("auvsim_errors", "auvsim_fmi", "auvsim_vehicle", "auvsim_control"),
     ),
 }
+
+
+if tuple(FMUS) != MODELS:
+    raise AssertionError(f"building.MODELS {MODELS} and the pythonfmu FMUs {tuple(FMUS)} disagree")
 
 
 def entry_helper() -> tuple[str, bytes]:
