@@ -75,18 +75,18 @@ class _Metrics:
 
 
 class _Csv(_Metrics):
-    """The metrics and the results CSV, as ``auv-cosim run`` records (the CSV written by its child process)."""
+    """The metrics and the results CSV, as ``auv-cosim run`` records: the CSV written by its child process,
+    started before the master loads the FMUs (``run_scenario`` starts it at its beginning)."""
 
     def __init__(self, plan, path: Path):
-        super().__init__(plan)
-        self.path, self.stream = path, None
-
-    def open(self, columns, kinds):
         from auv_cosim.simulation.results import CsvPipe
 
+        super().__init__(plan)
+        self.stream = CsvPipe(path)
+
+    def open(self, columns, kinds):
         super().open(columns, kinds)
-        self.stream = CsvPipe(self.path, columns, kinds)
-        return self.stream.fd
+        return self.stream.open(columns, kinds)
 
 
 def system_stepping(ssp: Path, stop: float, repeat: int, floor=None) -> dict[str, tuple[float, float]]:
