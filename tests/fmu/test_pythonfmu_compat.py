@@ -31,6 +31,29 @@ def run_python(code: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=HERE.parent)
 
 
+def instantiate_elsewhere(prelude: str, guid: str, folder: str, model: str, instance: str) -> dict:
+    """In a fresh Python, run ``prelude`` (which may name the unzipped ``folder``), then instantiate the FMU
+    with logging off; return ``{"result": "instantiated" or the error, "log": [[status, category, message]]}``."""
+    code = f"""
+import json
+from fmpy.fmi2 import FMU2Slave
+from auv_cosim.fmi import make_callbacks
+{prelude}
+log = []
+callbacks = make_callbacks({instance!r}, lambda i, status, category, message: log.append([status, category, message]))
+fmu = FMU2Slave(guid={guid!r}, unzipDirectory={folder}, modelIdentifier={model!r}, instanceName={instance!r})
+try:
+    fmu.instantiate(callbacks=callbacks, loggingOn=False)
+    result = "instantiated"
+except Exception as exc:
+    result = str(exc)
+print(json.dumps({{"result": result, "log": log}}))
+"""
+    run = run_python(code)
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(run.stdout.splitlines()[-1])
+
+
 # ----------------------------------------------------------------------------------------------------------------
 # The lists the boundary keeps
 
@@ -99,23 +122,7 @@ def test_an_fmu_refuses_another_pythonfmu_and_says_so_with_logging_off(built_fmu
     version_file = folder / "resources" / "pythonfmu" / "_version.py"
     version_file.write_text(re.sub(r"0\.7\.0", "0.7.9", version_file.read_text()))
     md = read_model_description(str(path))
-    code = f"""
-import json
-from fmpy.fmi2 import FMU2Slave
-from auv_cosim.fmi import make_callbacks
-log = []
-callbacks = make_callbacks("other", lambda i, status, category, message: log.append([status, category, message]))
-fmu = FMU2Slave(guid={md.guid!r}, unzipDirectory={str(folder)!r}, modelIdentifier="AUVPlant", instanceName="other")
-try:
-    fmu.instantiate(callbacks=callbacks, loggingOn=False)
-    result = "instantiated"
-except Exception as exc:
-    result = str(exc)
-print(json.dumps({{"result": result, "log": log}}))
-"""
-    run = run_python(code)
-    assert run.returncode == 0, run.stderr[-3000:]
-    out = json.loads(run.stdout.splitlines()[-1])
+    out = instantiate_elsewhere("", md.guid, repr(str(folder)), "AUVPlant", "other")
     assert out["result"] != "instantiated", out
     assert any(status == 4 and category == "logStatusFatal" and "PythonFmuMismatch" in message
                and "the pythonfmu this process imported is 0.7.9" in message for status, category, message
@@ -251,11 +258,8 @@ print(json.dumps(log))
 @linux_only
 def test_a_loader_with_another_block_layout_refuses_the_instance(probe_fmu):
     md = read_model_description(str(probe_fmu))
-    code = f"""
-import json
+    prelude = f"""
 from fmpy import extract
-from fmpy.fmi2 import FMU2Slave
-from auv_cosim.fmi import make_callbacks
 folder = extract({str(probe_fmu)!r})
 # the FMU's copy of auvsim_fmi is the one the slave will use; it is imported from its resources folder
 import sys
@@ -264,18 +268,7 @@ for name in [n for n in sys.modules if n.startswith("auvsim_fmi")]:
     del sys.modules[name]
 from auvsim_fmi import pythonfmu_compat
 pythonfmu_compat.fast_block_layout = lambda: [0]
-log = []
-callbacks = make_callbacks("probe", lambda i, status, category, message: log.append(message))
-fmu = FMU2Slave(guid={md.guid!r}, unzipDirectory=folder, modelIdentifier="SignalProbe", instanceName="probe")
-try:
-    fmu.instantiate(callbacks=callbacks, loggingOn=False)
-    result = "instantiated"
-except Exception as exc:
-    result = str(exc)
-print(json.dumps({{"result": result, "log": log}}))
 """
-    run = run_python(code)
-    assert run.returncode == 0, run.stderr[-3000:]
-    out = json.loads(run.stdout.splitlines()[-1])
+    out = instantiate_elsewhere(prelude, md.guid, "folder", "SignalProbe", "probe")
     assert out["result"] != "instantiated"
-    assert any("lays out its fast block as [" in m and "and auvsim_fmi as [0]" in m for m in out["log"]), out
+    assert any("lays out its fast block as [" in m and "and auvsim_fmi as [0]" in m for _, _, m in out["log"]), out
